@@ -46,6 +46,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--embed-noise", type=float, default=t.embed_noise, metavar="SIGMA",
                         help="jitter task/sub-task embeddings during training "
                         f"(default {t.embed_noise})")
+    parser.add_argument("--sentence-mix", type=float, default=t.sentence_mix, metavar="P",
+                        help="mix two training sentences of the same task/sub-task with "
+                        f"probability P per position (default {t.sentence_mix})")
+    parser.add_argument("--weight-decay", type=float, default=t.weight_decay, metavar="W",
+                        help="decoupled weight decay (AdamW; 0 gives plain Adam) "
+                        f"(default {t.weight_decay})")
+    parser.add_argument("--decay", choices=("all", "decoder"), default=t.decay,
+                        help=f"which weights --weight-decay decays (default {t.decay})")
+    parser.add_argument("--init-weight", type=float, default=t.init_weight, metavar="MU",
+                        help="weight of the NL-initialisation loss on the start step from every "
+                        f"sub-task sentence (default {t.init_weight})")
     parser.add_argument("--decoder-hidden", type=int, default=t.decoder_hidden, metavar="N")
     parser.add_argument("--eval-every", type=int, default=t.eval_every, metavar="N")
     parser.add_argument("--patience", type=int, default=t.patience, metavar="N")
@@ -87,7 +98,9 @@ def _configs(args: argparse.Namespace):  # noqa: ANN202
         seed=args.seed, batch_size=args.batch_size, lr=args.lr, max_steps=args.steps,
         budget=args.budget, eval_every=args.eval_every, patience=args.patience,
         grounding=args.grounding, decoder_hidden=args.decoder_hidden, loss=args.loss,
-        threads=args.threads, embed_noise=args.embed_noise,
+        threads=args.threads, embed_noise=args.embed_noise, sentence_mix=args.sentence_mix,
+        weight_decay=args.weight_decay, init_weight=args.init_weight,
+        decay=args.decay,
     )
     from clare.distill.refine import RefineConfig
 

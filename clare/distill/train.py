@@ -1,6 +1,6 @@
 """Training the tracker: Adam on the thesis 4.6.1 loss, validation, early stop, checkpoints.
 
-    L = BCE(u_t, D(h_t)) + lambda * L_aux(M(h_t), M(g_t))
+    L = BCE(u_t, D(h_t)) + mu * BCE(u_w, D(F(start, E(w) | y))) + lambda * L_aux(M(h_t), M(g_t))
 
 over every step of every walk (the start step included), u_t = [alpha_j || q_t] (thesis 4.1.3).
 ``loss="ce"`` replaces the BCE term by one softmax cross-entropy over the task block plus one over
@@ -13,6 +13,24 @@ the state block (the outputs are then distributions).
 - **Embedding noise** (``embed_noise`` sigma, off by default): task and sub-task embeddings are
   jittered on the unit sphere at every batch, widening the margins of the sentence -> task/state
   maps so that unseen paraphrases land on the right side (measured in docs/benchmarks.md).
+- **Sentence mixing** (``sentence_mix`` p, off by default): with probability p per position, a
+  task or sub-task embedding is replaced by normalise(l a + (1 - l) b), l ~ U(0, 1), for two
+  training sentences a, b of the *same* task or sub-task: the sentence -> task/state maps are
+  trained on the arcs between paraphrases, not only on the paraphrases, so their decision regions
+  follow the paraphrase clouds rather than a few points (mixup within a class; measured in
+  docs/benchmarks.md).
+- **NL-initialisation loss** (``init_weight`` mu, default 2): each step adds mu times the
+  output loss of the start step alone, decode(F(start, E(w) | y)), on a batch of (task, sub-task,
+  sentence) triples drawn uniformly over every (task, state) pair of the family and its training
+  sentences. In the walk loss those start steps are a few percent of the positions, and most of
+  them start in the initial state; this term trains the sentence -> state map of thesis 4.5 on
+  every sub-task equally.
+- **Weight decay** (``weight_decay`` w, default 3; 0 gives plain Adam): AdamW's decoupled decay
+  on the decoder's weights (``decay="decoder"``, the default) or on every weight
+  (``decay="all"``). On the decoder it smooths the sentence -> state read-out, which otherwise
+  bends around the few training sentences of each state, and leaves the GRU's dynamics alone;
+  decay on every weight weakened them over 10^4 steps (measured: docs/benchmarks.md, "NL
+  initialisation, sentence by sentence").
 - **Auxiliary pathway** (thesis 4.2, figure 4.11 iii): any frozen ``torch.nn.Module`` M from R^d;
   its outputs on the true sub-task embedding g_t are the targets of its outputs on h_t
   (BCE on sigmoid(M(g_t)), or MSE), weighted by ``aux_weight``. M is never updated.
@@ -71,6 +89,10 @@ class TrainConfig:
     aux_weight: float = 0.0
     aux_loss: str = "bce"
     embed_noise: float = 0.0
+    sentence_mix: float = 0.0
+    weight_decay: float = 3.0
+    init_weight: float = 2.0
+    decay: str = "decoder"
 
     def __post_init__(self) -> None:
         if self.loss not in ("bce", "ce"):
@@ -79,6 +101,12 @@ class TrainConfig:
             raise DistillError(f"aux_loss must be 'bce' or 'mse', got {self.aux_loss!r}")
         if not 0.0 <= self.grounding <= 1.0:
             raise DistillError(f"grounding must be a probability, got {self.grounding}")
+        if self.decay not in ("all", "decoder"):
+            raise DistillError(f"decay must be 'all' or 'decoder', got {self.decay!r}")
+        if self.weight_decay < 0 or self.init_weight < 0:
+            raise DistillError("weight_decay and init_weight must be >= 0")
+        if not 0.0 <= self.sentence_mix <= 1.0:
+            raise DistillError(f"sentence_mix must be a probability, got {self.sentence_mix}")
         if self.batch_size < 1 or self.max_steps < 0 or self.eval_every < 1:
             raise DistillError("batch_size, eval_every must be >= 1 and max_steps >= 0")
 
@@ -157,12 +185,36 @@ class _Pools:
                 self.state_n[j, q] = len(sp)
 
 
+def _optimizer(net: nn.Module, config: TrainConfig) -> torch.optim.Optimizer:
+    """Adam, or AdamW when ``weight_decay`` > 0, decaying every weight (``decay="all"``) or
+    only the decoder's (``decay="decoder"``: the sentence -> state read-out, not the dynamics)."""
+    if config.weight_decay <= 0:
+        return torch.optim.Adam(net.parameters(), lr=config.lr)
+    named = list(net.named_parameters())
+    decayed = [p for n, p in named if config.decay == "all" or n.startswith("decoder.")]
+    rest = [p for n, p in named if not (config.decay == "all" or n.startswith("decoder."))]
+    groups = [{"params": decayed, "weight_decay": config.weight_decay}]
+    if rest:
+        groups.append({"params": rest, "weight_decay": 0.0})
+    return torch.optim.AdamW(groups, lr=config.lr)
+
+
 def _jitter(v: torch.Tensor, sigma: float, gen: torch.Generator) -> torch.Tensor:
     """Embedding-noise augmentation: normalise(v + sigma * n), n ~ N(0, I/d), so |sigma n| ~ sigma
     (a unit vector moves by about ``sigma``; cosine to the original ~ 1/sqrt(1 + sigma^2))."""
     n = torch.randn(v.shape, generator=gen) * (v.shape[-1] ** -0.5)
     out = v + sigma * n
     return out / out.norm(dim=-1, keepdim=True).clamp(min=1e-12)
+
+
+def _mix(v: torch.Tensor, other: torch.Tensor, p: float, gen: torch.Generator) -> torch.Tensor:
+    """Sentence mixing: where a coin with probability ``p`` comes up, normalise(l v + (1 - l) o)
+    with l ~ U(0, 1); ``other`` holds embeddings of other sentences of the same class."""
+    lam = torch.rand(v.shape[:-1], generator=gen)[..., None]
+    mixed = lam * v + (1.0 - lam) * other
+    mixed = mixed / mixed.norm(dim=-1, keepdim=True).clamp(min=1e-12)
+    coin = torch.rand(v.shape[:-1], generator=gen)[..., None] < p
+    return torch.where(coin, mixed, v)
 
 
 def _targets(info_tasks: int, n_out: int, task: torch.Tensor, states: torch.Tensor) -> torch.Tensor:
@@ -218,10 +270,13 @@ class Trainer:
             n_states=len(info.states), decoder_hidden=config.decoder_hidden,
         )
         self.net = TrackerNet(self.model_config)
-        self.opt = torch.optim.Adam(self.net.parameters(), lr=config.lr)
+        self.opt = _optimizer(self.net, config)
         self.gen = torch.Generator().manual_seed(config.seed + 1)
         self.emb = torch.as_tensor(dataset.embeddings)
         self.pools = _Pools(dataset)
+        #: every (task, local state, family state) triple, for the NL-initialisation loss
+        self.init_pairs = torch.as_tensor([(j, q, fq) for j, m in enumerate(info.state_map)
+                                           for q, fq in enumerate(m)], dtype=torch.long)
         self.set_train(dataset.splits["train"])
         self.evals = {k: _Tensors(dataset, s) for k, s in dataset.splits.items() if k != "train"}
         self.aux = aux
@@ -282,6 +337,12 @@ class Trainer:
         n = self.pools.state_n[task[:, None], lq]
         ks = (torch.rand(lq.shape, generator=g) * n).long()
         g_emb = self.emb[self.pools.state[task[:, None], lq, ks]]
+        if c.sentence_mix > 0:  # draws nothing when off, so old runs replay bit for bit
+            k2 = (torch.rand(len(idx), generator=g) * self.pools.task_n[task]).long()
+            y = _mix(y, self.emb[self.pools.task[task, k2]], c.sentence_mix, g)
+            ks2 = (torch.rand(lq.shape, generator=g) * n).long()
+            g_emb = _mix(g_emb, self.emb[self.pools.state[task[:, None], lq, ks2]],
+                         c.sentence_mix, g)
         if c.embed_noise > 0:
             y = _jitter(y, c.embed_noise, g)
             g_emb = _jitter(g_emb, c.embed_noise, g)
@@ -289,6 +350,23 @@ class Trainer:
         start_g = tr.random_start[idx] | (torch.rand(len(idx), generator=g) < c.grounding)
         h0 = torch.where(start_g[:, None], g_emb[:, 0], torch.zeros(1, self.ds.dim))
         return y, h0, events, ground, g_emb, task, states
+
+    def _init_batch(self) -> tuple[torch.Tensor, ...]:
+        """(y, E(w), task, family state) for the NL-initialisation loss: uniform over the
+        (task, state) pairs, then over their training sentences."""
+        g, pools, B = self.gen, self.pools, self.config.batch_size
+        pair = torch.randint(len(self.init_pairs), (B,), generator=g)
+        task, local = self.init_pairs[pair, 0], self.init_pairs[pair, 1]
+        k = (torch.rand(B, generator=g) * pools.task_n[task]).long()
+        ks = (torch.rand(B, generator=g) * pools.state_n[task, local]).long()
+        y = self.emb[pools.task[task, k]]
+        w = self.emb[pools.state[task, local, ks]]
+        return y, w, task, self.init_pairs[pair, 2]
+
+    def _init_loss(self, y, w, task, state):  # noqa: ANN001, ANN202
+        logits = self.net.decode(self.net.start(w, self.net.context(y)))
+        u = _targets(self.n_tasks, logits.shape[-1], task, state[:, None])[:, 0]
+        return output_loss(logits, u, self.n_tasks, self.config.loss).mean()
 
     def _loss(self, y, h0, events, ground, g_emb, task, states):  # noqa: ANN001, ANN202
         hidden, logits = self.net.unroll(y, h0, events, ground, g_emb[:, :-1])
@@ -310,6 +388,8 @@ class Trainer:
     def train_step(self) -> float:
         self.net.train()
         loss = self._loss(*self._batch())
+        if self.config.init_weight > 0:
+            loss = loss + self.config.init_weight * self._init_loss(*self._init_batch())
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         if self.config.clip:

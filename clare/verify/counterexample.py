@@ -55,10 +55,16 @@ class Counterexample:
             confirmed=bool(d.get("confirmed", False)),
         )
 
-    def describe(self) -> str:
-        """One line: where it started, the word, and the two outputs."""
+    def describe(self, max_steps: int = 24) -> str:
+        """One line: where it started, the word, and the two outputs. A word longer than
+        ``max_steps`` shows its first and last steps only (the whole word is in ``to_dict``, so
+        in certificates and ``--json``); 0 shows every step."""
         where = "initial state" if self.start is None else f"NL init at {self.start.state!r}"
-        steps = " ".join("{" + ",".join(sorted(s)) + "}" for s in self.word) or "(empty word)"
+        fmt = ["{" + ",".join(sorted(s)) + "}" for s in self.word]
+        if max_steps and len(fmt) > max_steps:
+            head, tail = max_steps * 2 // 3, max_steps - max_steps * 2 // 3
+            fmt = [*fmt[:head], f"... ({len(fmt) - head - tail} more steps) ...", *fmt[-tail:]]
+        steps = " ".join(fmt) or "(empty word)"
         return (
             f"from {where}, after {self.step} step(s) {steps}: "
             f"spec is in {self.expected!r}, tracker decodes {self.got!r}"

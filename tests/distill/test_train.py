@@ -18,7 +18,10 @@ def tiny_data(walks: int = 120) -> ds_mod.DataConfig:
 
 
 def tiny_train(**kw) -> TrainConfig:
-    base = dict(batch_size=32, decoder_hidden=32, eval_every=20, max_steps=40, lr=5e-3)
+    # the default decoder decay (3) is sized for 384-d MiniLM models at lr 3e-3; at these sizes
+    # and lr it would dominate the decoder, so the tiny runs train without it
+    base = dict(batch_size=32, decoder_hidden=32, eval_every=20, max_steps=40, lr=5e-3,
+                weight_decay=0.0)
     base.update(kw)
     return TrainConfig(**base)
 
@@ -46,7 +49,7 @@ def test_dataset_records_follow_table_4_1(ctf_data, ctf):
 
 
 def test_training_lowers_the_loss(ctf_data):
-    trainer = Trainer(ctf_data, tiny_train(max_steps=60))
+    trainer = Trainer(ctf_data, tiny_train(max_steps=100))
     before = trainer.evaluate_all()["val"]["loss"]
     trainer.fit(progress=False)
     after = trainer.evaluate_all()["val"]["loss"]
@@ -103,3 +106,74 @@ def test_auxiliary_pathway_uses_a_frozen_module(ctf_data):
                for k, v in with_aux.net.state_dict().items())
     # the auxiliary loss pulls M(h) towards M(g): its value on held-out walks is finite
     assert np.isfinite(with_aux.run.history[-1]["train_loss"])
+
+
+def test_sentence_mix_stays_on_the_arc_between_two_classmates():
+    from clare.distill.train import _mix
+
+    gen = torch.Generator().manual_seed(0)
+    a = torch.nn.functional.normalize(torch.randn(500, 16, generator=gen), dim=-1)
+    b = torch.nn.functional.normalize(torch.randn(500, 16, generator=gen), dim=-1)
+    out = _mix(a, b, 0.5, gen)
+    assert torch.allclose(out.norm(dim=-1), torch.ones(500), atol=1e-5)
+    # each output is a or lies in the cone of {a, b}: cosine to the sum is at least that of a
+    kept = (out == a).all(-1)
+    assert 150 < int(kept.sum()) < 350  # p = 0.5
+    s = torch.nn.functional.normalize(a + b, dim=-1)
+    m = ~kept
+    lo = torch.minimum((a * s).sum(-1), (b * s).sum(-1))
+    assert ((out * s).sum(-1)[m] >= lo[m] - 1e-5).all()
+
+
+def test_sentence_mix_is_reproducible_and_changes_the_fit(ctf_data):
+    def weights(mix: float) -> dict[str, torch.Tensor]:
+        t = Trainer(ctf_data, tiny_train(max_steps=20, sentence_mix=mix))
+        t.fit(progress=False)
+        return t.net.state_dict()
+
+    a, b, off = weights(0.5), weights(0.5), weights(0.0)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert any(not torch.equal(a[k], off[k]) for k in a)
+    with pytest.raises(Exception, match="sentence_mix"):
+        TrainConfig(sentence_mix=1.5)
+
+
+def test_init_batch_draws_every_sub_task_with_its_own_sentences(ctf_data):
+    t = Trainer(ctf_data, tiny_train(init_weight=1.0, batch_size=512))
+    y, w, task, state = t._init_batch()
+    info = ctf_data.info
+    seen = set()
+    for j, q, row, wrow in zip(task.tolist(), state.tolist(), y, w, strict=True):
+        a = ctf_data.automata[j]
+        name = info.states[q]
+        seen.add((j, name))
+        pool = ctf_data.paraphrases[j].states_train[name]
+        texts = {ctf_data.texts[k] for k in ctf_data.state_train[j][a.state_index(name)]}
+        assert set(pool) == texts
+        assert any(torch.equal(wrow, torch.as_tensor(ctf_data.embeddings[k]))
+                   for k in ctf_data.state_train[j][a.state_index(name)])
+        assert any(torch.equal(row, torch.as_tensor(ctf_data.embeddings[k]))
+                   for k in ctf_data.task_train[j])
+    assert seen == {(j, s.name) for j, a in enumerate(ctf_data.automata) for s in a.states}
+
+
+def test_init_loss_raises_nl_init_accuracy_on_training_sentences(ctf_data):
+    def start_acc(init_weight: float) -> float:
+        t = Trainer(ctf_data, tiny_train(max_steps=60, init_weight=init_weight))
+        t.fit(progress=False)
+        y, w, task, state = t._init_batch()
+        with torch.no_grad():
+            logits = t.net.decode(t.net.start(w, t.net.context(y)))
+        return float((logits[:, t.n_tasks:].argmax(-1) == state).float().mean())
+
+    assert start_acc(2.0) > start_acc(0.0)
+
+
+def test_decoder_decay_leaves_the_gru_weights_alone(ctf_data):
+    t = Trainer(ctf_data, tiny_train(weight_decay=3.0, decay="decoder"))
+    decay = {id(p): g["weight_decay"] for g in t.opt.param_groups for p in g["params"]}
+    for name, p in t.net.named_parameters():
+        assert decay[id(p)] == (3.0 if name.startswith("decoder.") else 0.0), name
+    every = Trainer(ctf_data, tiny_train(weight_decay=3.0, decay="all"))
+    assert {g["weight_decay"] for g in every.opt.param_groups} == {3.0}
+    assert type(Trainer(ctf_data, tiny_train()).opt) is torch.optim.Adam
