@@ -19,18 +19,20 @@ the state block (the outputs are then distributions).
   trained on the arcs between paraphrases, not only on the paraphrases, so their decision regions
   follow the paraphrase clouds rather than a few points (mixup within a class; measured in
   docs/benchmarks.md).
-- **NL-initialisation loss** (``init_weight`` mu, default 2): each step adds mu times the
+- **NL-initialisation loss** (``init_weight`` mu, off by default): each step adds mu times the
   output loss of the start step alone, decode(F(start, E(w) | y)), on a batch of (task, sub-task,
   sentence) triples drawn uniformly over every (task, state) pair of the family and its training
   sentences. In the walk loss those start steps are a few percent of the positions, and most of
   them start in the initial state; this term trains the sentence -> state map of thesis 4.5 on
   every sub-task equally.
-- **Weight decay** (``weight_decay`` w, default 3; 0 gives plain Adam): AdamW's decoupled decay
-  on the decoder's weights (``decay="decoder"``, the default) or on every weight
-  (``decay="all"``). On the decoder it smooths the sentence -> state read-out, which otherwise
-  bends around the few training sentences of each state, and leaves the GRU's dynamics alone;
-  decay on every weight weakened them over 10^4 steps (measured: docs/benchmarks.md, "NL
-  initialisation, sentence by sentence").
+- **Weight decay** (``weight_decay`` w, off by default: plain Adam): AdamW's decoupled decay on
+  the decoder's weights (``decay="decoder"``) or on every weight (``decay="all"``). On the
+  decoder it smooths the sentence -> state read-out, which otherwise bends around the few
+  training sentences of each state, and leaves the GRU's dynamics alone; decay on every weight
+  weakened them over 10^4 steps. Measured with the NL-initialisation loss on capture the flag
+  (docs/benchmarks.md, "NL initialisation, sentence by sentence"): ``init_weight=2,
+  weight_decay=3`` raises NL initialisation from held-out sentences by about one sentence in 30
+  but not the held-out task paraphrases, so neither is a default.
 - **Auxiliary pathway** (thesis 4.2, figure 4.11 iii): any frozen ``torch.nn.Module`` M from R^d;
   its outputs on the true sub-task embedding g_t are the targets of its outputs on h_t
   (BCE on sigmoid(M(g_t)), or MSE), weighted by ``aux_weight``. M is never updated.
@@ -90,8 +92,8 @@ class TrainConfig:
     aux_loss: str = "bce"
     embed_noise: float = 0.0
     sentence_mix: float = 0.0
-    weight_decay: float = 3.0
-    init_weight: float = 2.0
+    weight_decay: float = 0.0
+    init_weight: float = 0.0
     decay: str = "decoder"
 
     def __post_init__(self) -> None:
@@ -190,9 +192,10 @@ def _optimizer(net: nn.Module, config: TrainConfig) -> torch.optim.Optimizer:
     only the decoder's (``decay="decoder"``: the sentence -> state read-out, not the dynamics)."""
     if config.weight_decay <= 0:
         return torch.optim.Adam(net.parameters(), lr=config.lr)
+    prefixes = {"all": ("",), "decoder": ("decoder.",)}
     named = list(net.named_parameters())
-    decayed = [p for n, p in named if config.decay == "all" or n.startswith("decoder.")]
-    rest = [p for n, p in named if not (config.decay == "all" or n.startswith("decoder."))]
+    decayed = [p for n, p in named if n.startswith(prefixes[config.decay])]
+    rest = [p for n, p in named if not n.startswith(prefixes[config.decay])]
     groups = [{"params": decayed, "weight_decay": config.weight_decay}]
     if rest:
         groups.append({"params": rest, "weight_decay": 0.0})

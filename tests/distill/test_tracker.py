@@ -32,8 +32,7 @@ def model_dir(ctf, tmp_path_factory):
         ctf, out, encoder="hash-64", paraphrases=sets,
         data=DataConfig(walks=WalkConfig(walks=300, max_length=10, long=0.0), val_walks=100),
         train=TrainConfig(max_steps=700, batch_size=64, decoder_hidden=64, lr=5e-3,
-                          eval_every=100, patience=3,
-                          weight_decay=0.0),  # the default decay is sized for 384-d MiniLM
+                          eval_every=100, patience=3),
         cache_dir=out / "cache", progress=False,
     )
     assert result.metrics["final"]["val"]["state_acc"] == 1.0, result.metrics["final"]

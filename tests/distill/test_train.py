@@ -18,10 +18,7 @@ def tiny_data(walks: int = 120) -> ds_mod.DataConfig:
 
 
 def tiny_train(**kw) -> TrainConfig:
-    # the default decoder decay (3) is sized for 384-d MiniLM models at lr 3e-3; at these sizes
-    # and lr it would dominate the decoder, so the tiny runs train without it
-    base = dict(batch_size=32, decoder_hidden=32, eval_every=20, max_steps=40, lr=5e-3,
-                weight_decay=0.0)
+    base = dict(batch_size=32, decoder_hidden=32, eval_every=20, max_steps=40, lr=5e-3)
     base.update(kw)
     return TrainConfig(**base)
 
@@ -49,7 +46,7 @@ def test_dataset_records_follow_table_4_1(ctf_data, ctf):
 
 
 def test_training_lowers_the_loss(ctf_data):
-    trainer = Trainer(ctf_data, tiny_train(max_steps=100))
+    trainer = Trainer(ctf_data, tiny_train(max_steps=60))
     before = trainer.evaluate_all()["val"]["loss"]
     trainer.fit(progress=False)
     after = trainer.evaluate_all()["val"]["loss"]

@@ -51,3 +51,19 @@ def test_pipeline_stops_on_task_errors(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "bad.clare:4" in out and "nothing was trained" in out
     assert main(["pipeline", str(tmp_path / "missing.clare"), "-o", str(tmp_path / "r")]) == 2
+
+
+def test_pipeline_rerun_with_other_training_settings_retrains_the_model(tmp_path, capsys,
+                                                                       monkeypatch):
+    # regression: a finished run dir re-run with another seed (or after clare's training
+    # defaults changed) hit "checkpoint of another run" instead of training the new model
+    monkeypatch.setenv("CLARE_CACHE_DIR", str(tmp_path / "cache"))
+    run = tmp_path / "run"
+    main(["pipeline", *TASKS, "-o", str(run), *QUICK])
+    first = json.loads((run / "model" / "model.json").read_text())["seed"]
+    capsys.readouterr()
+    code = main(["pipeline", *TASKS, "-o", str(run), *QUICK, "--seed", "1"])
+    out = capsys.readouterr().out
+    assert code in (0, 1), out
+    assert "distill: done" in out
+    assert (first, json.loads((run / "model" / "model.json").read_text())["seed"]) == (0, 1)
