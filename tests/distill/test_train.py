@@ -53,13 +53,15 @@ def test_training_lowers_the_loss(ctf_data):
     assert after < 0.5 * before, (before, after)
 
 
-def test_same_seed_gives_the_same_model(ctf_data):
-    def weights(seed: int) -> dict[str, torch.Tensor]:
-        t = Trainer(ctf_data, tiny_train(max_steps=20, seed=seed))
-        t.fit(progress=False)
-        return t.net.state_dict()
+def fitted_weights(data, **kw) -> dict[str, torch.Tensor]:
+    """The weights after a 20-step tiny run with the given TrainConfig overrides."""
+    t = Trainer(data, tiny_train(max_steps=20, **kw))
+    t.fit(progress=False)
+    return t.net.state_dict()
 
-    a, b, c = weights(3), weights(3), weights(4)
+
+def test_same_seed_gives_the_same_model(ctf_data):
+    a, b, c = (fitted_weights(ctf_data, seed=s) for s in (3, 3, 4))
     for k in a:
         assert torch.equal(a[k], b[k]), k
     assert any(not torch.equal(a[k], c[k]) for k in a)
@@ -123,12 +125,7 @@ def test_sentence_mix_stays_on_the_arc_between_two_classmates():
 
 
 def test_sentence_mix_is_reproducible_and_changes_the_fit(ctf_data):
-    def weights(mix: float) -> dict[str, torch.Tensor]:
-        t = Trainer(ctf_data, tiny_train(max_steps=20, sentence_mix=mix))
-        t.fit(progress=False)
-        return t.net.state_dict()
-
-    a, b, off = weights(0.5), weights(0.5), weights(0.0)
+    a, b, off = (fitted_weights(ctf_data, sentence_mix=m) for m in (0.5, 0.5, 0.0))
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert any(not torch.equal(a[k], off[k]) for k in a)
     with pytest.raises(Exception, match="sentence_mix"):
