@@ -18,20 +18,16 @@ import json
 import sys
 import tomllib
 from pathlib import Path
+from typing import Any
 
 
-def sentence_sets(tasks: list[str], sentences: str | None) -> dict[str, dict[str, list[str]]]:
-    """{task stem: {state: [sentences]}} from the paraphrase sets' held-out lists or a file."""
-    from clare.distill.paraphrases import find_file, load
-    from clare.dsl import load_task
-
+def sentence_sets(heldout: dict[str, Any],
+                  sentences: str | None) -> dict[str, dict[str, list[str]]]:
+    """{task stem: {state: [sentences]}}: the paraphrase sets' held-out lists (``heldout``:
+    {stem: ParaphraseSet}), or the file ``sentences``."""
     if sentences is None:
-        out = {}
-        for f in tasks:
-            a = load_task(f)
-            ps = load(a, find_file(f))
-            out[Path(f).stem] = {s: list(v) for s, v in ps.states_heldout.items()}
-        return out
+        return {stem: {s: list(v) for s, v in ps.states_heldout.items()}
+                for stem, ps in heldout.items()}
     data = tomllib.loads(Path(sentences).read_text())
     return {stem: {s: list(v["sentences"]) for s, v in states.items()}
             for stem, states in data.items()}
@@ -54,14 +50,16 @@ def main(argv: list[str] | None = None) -> int:
 
     torch.set_num_threads(1)
     tracker = Tracker.load(args.model)
-    sets = sentence_sets(args.tasks, args.sentences)
+    automata = {Path(f).stem: load_task(f) for f in args.tasks}
+    psets = {stem: load(a, find_file(f))
+             for (stem, a), f in zip(automata.items(), args.tasks, strict=True)}
+    sets = sentence_sets(psets, args.sentences)
     rows = []
-    for f in args.tasks:
-        a = load_task(f)
+    for stem, a in automata.items():
         texts = [a.task]
         if args.task_texts == "heldout":
-            texts += list(load(a, find_file(f)).task_heldout)
-        for state, sents in sets.get(Path(f).stem, {}).items():
+            texts += list(psets[stem].task_heldout)
+        for state, sents in sets.get(stem, {}).items():
             for w in sents:
                 st, _, _ = tracker.reset(texts, init_text=[w] * len(texts))
                 got = [tracker.states[int(i)] for i in st]

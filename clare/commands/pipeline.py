@@ -129,32 +129,31 @@ def run(args: argparse.Namespace) -> int:
     paraphrases = [load_paraphrases(a, src) for a, src in zip(automata, sources, strict=True)]
     sources_digest = [hashlib.sha256(src.read_bytes()).hexdigest() if src else None
                       for src in sources]
+    from clare.distill.dataset import DataConfig
+    from clare.distill.refine import RefineConfig
     from clare.distill.train import TrainConfig
+    from clare.distill.walks import WalkConfig
 
+    data = DataConfig(walks=WalkConfig(walks=args.walks))
     train = TrainConfig(seed=args.seed, budget=args.budget, max_steps=args.max_steps)
-    # the training settings are in the key, so a change of clare's defaults retrains
-    distill_key = _key("distill", hashes, args.encoder, args.seed, args.budget, args.max_steps,
-                       args.walks, args.refine_rounds, sources_digest, "walks/2",
-                       train.fingerprint())
+    refine = RefineConfig(rounds=args.refine_rounds) if args.refine_rounds > 0 else None
+    # the key holds the configs themselves, so a change of clare's defaults retrains too
+    distill_key = _key("distill", hashes, args.encoder, sources_digest, "walks/2",
+                       data.to_dict(), train.to_dict(), refine and refine.to_dict())
     t0 = time.perf_counter()
     if done.get("distill", {}).get("key") == distill_key and (model_dir / "model.json").is_file():
         tracker = Tracker.load(model_dir)
         status = "cached"
     else:
-        from clare.distill.dataset import DataConfig
-        from clare.distill.refine import RefineConfig
         from clare.distill.runner import distill
-        from clare.distill.walks import WalkConfig
 
         print(f"distill: training for at most {args.budget:g} s ...")
         result = distill(automata, model_dir, encoder=args.encoder, paraphrases=paraphrases,
-                         data=DataConfig(walks=WalkConfig(walks=args.walks)),
-                         train=train, sources=list(args.tasks), log=lambda m: print(f"  {m}"),
+                         data=data, train=train, refine=refine, sources=list(args.tasks),
+                         log=lambda m: print(f"  {m}"),
                          # a finished model of other settings is replaced; an interrupted
                          # run of these settings resumes from its checkpoint
-                         restart="distill" in done,
-                         refine=RefineConfig(rounds=args.refine_rounds)
-                         if args.refine_rounds > 0 else None)
+                         restart="distill" in done)
         tracker = result.tracker
         status = "done"
         done["distill"] = {"key": distill_key, "seconds": time.perf_counter() - t0}

@@ -192,14 +192,14 @@ def _optimizer(net: nn.Module, config: TrainConfig) -> torch.optim.Optimizer:
     only the decoder's (``decay="decoder"``: the sentence -> state read-out, not the dynamics)."""
     if config.weight_decay <= 0:
         return torch.optim.Adam(net.parameters(), lr=config.lr)
-    prefixes = {"all": ("",), "decoder": ("decoder.",)}
-    named = list(net.named_parameters())
-    decayed = [p for n, p in named if n.startswith(prefixes[config.decay])]
-    rest = [p for n, p in named if not n.startswith(prefixes[config.decay])]
-    groups = [{"params": decayed, "weight_decay": config.weight_decay}]
-    if rest:
-        groups.append({"params": rest, "weight_decay": 0.0})
-    return torch.optim.AdamW(groups, lr=config.lr)
+    scope = "" if config.decay == "all" else "decoder."
+    decayed: list[nn.Parameter] = []
+    rest: list[nn.Parameter] = []
+    for name, p in net.named_parameters():
+        (decayed if name.startswith(scope) else rest).append(p)
+    groups = [{"params": decayed, "weight_decay": config.weight_decay},
+              {"params": rest, "weight_decay": 0.0}]
+    return torch.optim.AdamW([g for g in groups if g["params"]], lr=config.lr)
 
 
 def _jitter(v: torch.Tensor, sigma: float, gen: torch.Generator) -> torch.Tensor:

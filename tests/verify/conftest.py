@@ -1,11 +1,17 @@
-"""Shared automata for the verification tests, built with the IR directly (no DSL needed)."""
+"""Shared automata for the verification tests, built with the IR directly (no DSL needed), and
+the brute-force oracle the checkers' property tests compare with."""
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
+from hypothesis import strategies as st
 
 from clare.automata.automaton import Automaton, Edge, State
 from clare.automata.guards import TRUE, AllOf, Has, Not, NotHas
+from clare.verify import strategies as cst
+from clare.verify.sul import DFASUL
 
 FLAG_EVENTS = ("found_flag", "spotted_enemy", "on_base", "flag_dropped")
 
@@ -146,3 +152,26 @@ def undertrained_gru() -> TinyGRU:
     model = TinyGRU(flag_return())
     model.train(60)
     return model
+
+
+def draw_one_fault(data: st.DataObject) -> tuple[Automaton, DFASUL]:
+    """A random automaton and its DFA system with one transition redirected (maybe to where it
+    already went, so maybe no fault at all)."""
+    a = data.draw(cst.automata(max_states=4, max_events=2))
+    q = data.draw(st.integers(0, a.num_states - 1))
+    c = data.draw(st.integers(0, a.alphabet.size - 1))
+    wrong = data.draw(st.integers(0, a.num_states - 1))
+    return a, DFASUL(a, corrupt={(a.states[q].name, c): a.states[wrong].name})
+
+
+def brute_force_shortest(a: Automaton, table, depth: int) -> int | None:  # noqa: ANN001
+    """Word by word, no prefix sharing: the shortest class-word length <= ``depth`` at which
+    ``table`` (a corrupted copy of ``a.table``) ends in another state than ``a``, or None."""
+    for d in range(depth + 1):
+        for word in itertools.product(range(a.alphabet.size), repeat=d):
+            q = r = a.initial
+            for c in word:
+                q, r = a.table[q, c], table[r, c]
+            if q != r:
+                return d
+    return None

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -11,32 +9,16 @@ from hypothesis import strategies as st
 
 from clare.errors import LimitExceeded
 from clare.verify import exhaustive
-from clare.verify import strategies as cst
 from clare.verify.pair import Pair
 from clare.verify.sul import DFASUL
 
-
-def brute_force_shortest(a, table, depth):
-    """Word by word, no prefix sharing: the shortest length at which outputs differ."""
-    reps = list(range(a.alphabet.size))
-    for d in range(depth + 1):
-        for word in itertools.product(reps, repeat=d):
-            q = r = a.initial
-            for c in word:
-                q, r = a.table[q, c], table[r, c]
-            if q != r:
-                return d
-    return None
+from .conftest import brute_force_shortest, draw_one_fault
 
 
 @settings(max_examples=30, deadline=None)
 @given(st.data())
 def test_exhaustive_finds_the_brute_force_shortest_counterexample(data):
-    a = data.draw(cst.automata(max_states=4, max_events=2))
-    q = data.draw(st.integers(0, a.num_states - 1))
-    c = data.draw(st.integers(0, a.alphabet.size - 1))
-    wrong = data.draw(st.integers(0, a.num_states - 1))
-    sut = DFASUL(a, corrupt={(a.states[q].name, c): a.states[wrong].name})
+    a, sut = draw_one_fault(data)
     cex = exhaustive.counterexample(Pair(a, sut), 4)
     expected = brute_force_shortest(a, sut.table, 4)
     assert (cex is None) == (expected is None)
