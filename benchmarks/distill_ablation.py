@@ -33,6 +33,11 @@ DEFAULT_TASKS = [ROOT / "examples/tasks/flag_return.clare",
                  ROOT / "examples/tasks/flag_defend.clare"]
 
 
+#: the thesis's training (4.6.1): the figure compares grounding alone, so clare's start cell,
+#: NL-initialisation loss and decoder decay (which train NL initialisation directly) stay off
+THESIS = dict(start_cell=False, init_weight=0.0, weight_decay=0.0)
+
+
 def state_loss(trainer, split: str) -> float:  # noqa: ANN001
     """Validation BCE over the state block only (thesis: "only the first term")."""
     import torch.nn.functional as F
@@ -141,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
                     prm.copy_(torch.randn(prm.shape, generator=g) * prm.shape[-1] ** -0.5)
         tc = TrainConfig(seed=args.seed, max_steps=args.steps, eval_every=args.eval_every,
                          patience=10**9, grounding=v["grounding"],
-                         aux_weight=1.0 if aux is not None else 0.0)
+                         aux_weight=1.0 if aux is not None else 0.0, **THESIS)
         trainer = Trainer(ds, tc, aux=aux)
         curve = []
 

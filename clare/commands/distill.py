@@ -57,6 +57,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--init-weight", type=float, default=t.init_weight, metavar="MU",
                         help="weight of the NL-initialisation loss on the start step from every "
                         f"sub-task sentence (default {t.init_weight})")
+    parser.add_argument("--start-cell", action=argparse.BooleanOptionalAction,
+                        default=t.start_cell,
+                        help="give the start step recurrent weights of its own, apart from the "
+                        "event dynamics; --no-start-cell shares W_h as in the thesis "
+                        f"(default {t.start_cell})")
     parser.add_argument("--decoder-hidden", type=int, default=t.decoder_hidden, metavar="N")
     parser.add_argument("--eval-every", type=int, default=t.eval_every, metavar="N")
     parser.add_argument("--patience", type=int, default=t.patience, metavar="N")
@@ -100,7 +105,7 @@ def _configs(args: argparse.Namespace):  # noqa: ANN202
         grounding=args.grounding, decoder_hidden=args.decoder_hidden, loss=args.loss,
         threads=args.threads, embed_noise=args.embed_noise, sentence_mix=args.sentence_mix,
         weight_decay=args.weight_decay, init_weight=args.init_weight,
-        decay=args.decay,
+        decay=args.decay, start_cell=args.start_cell,
     )
     from clare.distill.refine import RefineConfig
 

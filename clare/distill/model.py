@@ -20,6 +20,11 @@ context and is trained not to transition, so the first decoded output already na
 the start state (the initial row of the thesis figures 4.8/4.9), and NL initialisation gets one
 learned step to pull a raw sentence embedding onto the tracker's own trajectory.
 
+With ``start_cell`` the start step has recurrent weights of its own, W_s in place of W_h (d x 3d
+more parameters): the map from a sentence embedding h0 to the start state (thesis 4.5) is then
+learned apart from the event dynamics, instead of through the W_h that must also carry every
+transition. Without it (the default) the start step shares W_h, as in the thesis's single cell.
+
 **Decoder.** D_theta: d -> ``decoder_hidden`` (ReLU) -> [task logits | state logits over the
 family's union of state names] (thesis 4.1.3, u = [alpha || q]); deliberately one hidden layer.
 
@@ -44,6 +49,7 @@ class ModelConfig:
     n_tasks: int
     n_states: int
     decoder_hidden: int = 256
+    start_cell: bool = False
 
     def to_dict(self) -> dict[str, int]:
         return asdict(self)
@@ -67,6 +73,13 @@ class TrackerNet(nn.Module):
         bound = d**-0.5
         for p in (self.w_e.weight, self.w_y.weight, self.w_h.weight, self.w_y.bias, self.w_h.bias):
             nn.init.uniform_(p, -bound, bound)
+        #: the start step's own recurrent weights (``start_cell``); None: it shares W_h.
+        #: Drawn last, so every other initial weight is the shared-W_h model's.
+        self.w_s: nn.Linear | None = None
+        if config.start_cell:
+            self.w_s = nn.Linear(d, 3 * d)
+            for p in (self.w_s.weight, self.w_s.bias):
+                nn.init.uniform_(p, -bound, bound)
 
     @property
     def dim(self) -> int:
@@ -76,9 +89,10 @@ class TrackerNet(nn.Module):
         """c = W_y y + b_i, ``[B, 3d]`` from task embeddings ``[B, d]`` (once per sequence)."""
         return self.w_y(y)
 
-    def cell(self, a: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
-        """One GRU update given the input pre-activation a = W_e x + c."""
-        b = self.w_h(h)
+    def cell(self, a: torch.Tensor, h: torch.Tensor, w_h: nn.Linear | None = None) -> torch.Tensor:
+        """One GRU update given the input pre-activation a = W_e x + c (recurrent weights
+        ``w_h``, by default W_h)."""
+        b = (w_h or self.w_h)(h)
         a_r, a_z, a_n = a.chunk(3, dim=-1)
         b_r, b_z, b_n = b.chunk(3, dim=-1)
         r = torch.sigmoid(a_r + b_r)
@@ -87,9 +101,9 @@ class TrackerNet(nn.Module):
         return n + z * (h - n)
 
     def start(self, h0: torch.Tensor, ctx: torch.Tensor) -> torch.Tensor:
-        """The start step: x = start bit only (see module docstring)."""
+        """The start step: x = start bit only, recurrent weights W_s or W_h (module docstring)."""
         a = ctx + self.w_e.weight[:, -1]
-        return self.cell(a.expand(h0.shape[0], -1), h0)
+        return self.cell(a.expand(h0.shape[0], -1), h0, self.w_s)
 
     def step(self, h: torch.Tensor, events: torch.Tensor, ctx: torch.Tensor) -> torch.Tensor:
         """One event step; ``events`` ``[B, n_events]`` (bool or float), ``ctx`` ``[B|1, 3d]``."""

@@ -92,9 +92,10 @@ class TrainConfig:
     aux_loss: str = "bce"
     embed_noise: float = 0.0
     sentence_mix: float = 0.0
-    weight_decay: float = 0.0
-    init_weight: float = 0.0
+    weight_decay: float = 3.0
+    init_weight: float = 2.0
     decay: str = "decoder"
+    start_cell: bool = True
 
     def __post_init__(self) -> None:
         if self.loss not in ("bce", "ce"):
@@ -189,10 +190,11 @@ class _Pools:
 
 def _optimizer(net: nn.Module, config: TrainConfig) -> torch.optim.Optimizer:
     """Adam, or AdamW when ``weight_decay`` > 0, decaying every weight (``decay="all"``) or
-    only the decoder's (``decay="decoder"``: the sentence -> state read-out, not the dynamics)."""
+    only the read-out's (``decay="decoder"``: the decoder and the start cell W_s where there is
+    one, i.e. the sentence -> state map, not the event dynamics)."""
     if config.weight_decay <= 0:
         return torch.optim.Adam(net.parameters(), lr=config.lr)
-    scope = "" if config.decay == "all" else "decoder."
+    scope = ("",) if config.decay == "all" else ("decoder.", "w_s.")
     decayed: list[nn.Parameter] = []
     rest: list[nn.Parameter] = []
     for name, p in net.named_parameters():
@@ -271,6 +273,7 @@ class Trainer:
         self.model_config = ModelConfig(
             n_events=len(info.events), dim=dataset.dim, n_tasks=self.n_tasks,
             n_states=len(info.states), decoder_hidden=config.decoder_hidden,
+            start_cell=config.start_cell,
         )
         self.net = TrackerNet(self.model_config)
         self.opt = _optimizer(self.net, config)

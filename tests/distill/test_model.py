@@ -46,3 +46,40 @@ def test_unroll_matches_stepping_and_grounding_replaces_h():
     hg, _ = net.unroll(y, h0, ev, ground, g)
     torch.testing.assert_close(hg[1:], hidden[1:])
     torch.testing.assert_close(hg[0, 3], net.step(g[0:1, 2], ev[0:1, 2], ctx[0:1])[0])
+
+
+def test_start_cell_is_a_grucell_of_its_own_and_event_steps_never_read_it():
+    """With ``start_cell`` the start step is nn.GRUCell with W_s in place of W_h; event steps
+    still use W_h, so changing W_s moves the start step only."""
+    torch.manual_seed(2)
+    d, n = 8, 3
+    net = TrackerNet(ModelConfig(n_events=n, dim=d, n_tasks=2, n_states=3, decoder_hidden=5,
+                                 start_cell=True))
+    ref = torch.nn.GRUCell(n + 1 + d, d)
+    with torch.no_grad():
+        ref.weight_ih.copy_(torch.cat([net.w_e.weight, net.w_y.weight], dim=1))
+        ref.bias_ih.copy_(net.w_y.bias)
+        ref.weight_hh.copy_(net.w_s.weight)
+        ref.bias_hh.copy_(net.w_s.bias)
+    y, h = torch.randn(4, d), torch.randn(4, d)
+    ctx = net.context(y)
+    x0 = torch.cat([torch.zeros(4, n), torch.ones(4, 1), y], dim=1)
+    torch.testing.assert_close(net.start(h, ctx), ref(x0, h))
+    ev = (torch.rand(4, n) < 0.5).float()
+    before = net.step(h, ev, ctx)
+    with torch.no_grad():
+        net.w_s.weight.add_(1.0)
+    torch.testing.assert_close(net.step(h, ev, ctx), before)
+    assert not torch.allclose(net.start(h, ctx), ref(x0, h))
+
+
+def test_start_cell_option_leaves_the_other_initial_weights_unchanged():
+    """W_s is drawn last, so with one seed the two variants start from the same W_e, W_y, W_h
+    and decoder: a comparison of the option measures the start cell, not another draw."""
+    torch.manual_seed(3)
+    plain = TrackerNet(ModelConfig(3, 8, 2, 3, 5))
+    torch.manual_seed(3)
+    own = TrackerNet(ModelConfig(3, 8, 2, 3, 5, start_cell=True))
+    assert plain.w_s is None
+    for name, p in plain.named_parameters():
+        torch.testing.assert_close(own.get_parameter(name), p)

@@ -46,7 +46,7 @@ def test_dataset_records_follow_table_4_1(ctf_data, ctf):
 
 
 def test_training_lowers_the_loss(ctf_data):
-    trainer = Trainer(ctf_data, tiny_train(max_steps=60))
+    trainer = Trainer(ctf_data, tiny_train(max_steps=100))
     before = trainer.evaluate_all()["val"]["loss"]
     trainer.fit(progress=False)
     after = trainer.evaluate_all()["val"]["loss"]
@@ -153,7 +153,8 @@ def test_init_batch_draws_every_sub_task_with_its_own_sentences(ctf_data):
 
 def test_init_loss_raises_nl_init_accuracy_on_training_sentences(ctf_data):
     def start_acc(init_weight: float) -> float:
-        t = Trainer(ctf_data, tiny_train(max_steps=60, init_weight=init_weight))
+        # decay off: at this tiny scale (32-d, 60 steps) the default decay of 3 would dominate
+        t = Trainer(ctf_data, tiny_train(max_steps=60, init_weight=init_weight, weight_decay=0.0))
         t.fit(progress=False)
         y, w, task, state = t._init_batch()
         with torch.no_grad():
@@ -164,10 +165,14 @@ def test_init_loss_raises_nl_init_accuracy_on_training_sentences(ctf_data):
 
 
 def test_decoder_decay_leaves_the_gru_weights_alone(ctf_data):
-    t = Trainer(ctf_data, tiny_train(weight_decay=3.0, decay="decoder"))
+    t = Trainer(ctf_data, tiny_train(weight_decay=3.0, decay="decoder", start_cell=False))
     decay = {id(p): g["weight_decay"] for g in t.opt.param_groups for p in g["params"]}
     for name, p in t.net.named_parameters():
         assert decay[id(p)] == (3.0 if name.startswith("decoder.") else 0.0), name
+    own = Trainer(ctf_data, tiny_train(weight_decay=3.0, decay="decoder", start_cell=True))
+    decay = {id(p): g["weight_decay"] for g in own.opt.param_groups for p in g["params"]}
+    for name, p in own.net.named_parameters():  # the start cell is part of the read-out
+        assert decay[id(p)] == (3.0 if name.startswith(("decoder.", "w_s.")) else 0.0), name
     every = Trainer(ctf_data, tiny_train(weight_decay=3.0, decay="all"))
     assert {g["weight_decay"] for g in every.opt.param_groups} == {3.0}
-    assert type(Trainer(ctf_data, tiny_train()).opt) is torch.optim.Adam
+    assert type(Trainer(ctf_data, tiny_train(weight_decay=0.0)).opt) is torch.optim.Adam
