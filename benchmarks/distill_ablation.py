@@ -12,6 +12,10 @@ Trains the capture-the-flag pair (default) three times from the same seed and da
   this project yet, so a frozen, randomly initialised 2-layer MLP (d -> 64 -> 16) stands in for it
   (it shows the pathway's cost and effect on the curves, not D_phi's semantics).
 
+All three train as the thesis does (shared start step, no NL-initialisation loss, no decay:
+``THESIS``), so that grounding alone is compared; clare's defaults train NL initialisation
+directly and would blur the figure.
+
 Every ``--eval-every`` steps it records, on held-out walks: the validation loss (the
 state-classification BCE only, as in the thesis), per-step state accuracy, and the NL-init
 start-state accuracy from held-out sub-task sentences. Writes ``OUT.png`` (the curves) and

@@ -19,20 +19,22 @@ the state block (the outputs are then distributions).
   trained on the arcs between paraphrases, not only on the paraphrases, so their decision regions
   follow the paraphrase clouds rather than a few points (mixup within a class; measured in
   docs/benchmarks.md).
-- **NL-initialisation loss** (``init_weight`` mu, off by default): each step adds mu times the
+- **NL-initialisation loss** (``init_weight`` mu, default 2): each step adds mu times the
   output loss of the start step alone, decode(F(start, E(w) | y)), on a batch of (task, sub-task,
   sentence) triples drawn uniformly over every (task, state) pair of the family and its training
   sentences. In the walk loss those start steps are a few percent of the positions, and most of
   them start in the initial state; this term trains the sentence -> state map of thesis 4.5 on
   every sub-task equally.
-- **Weight decay** (``weight_decay`` w, off by default: plain Adam): AdamW's decoupled decay on
-  the decoder's weights (``decay="decoder"``) or on every weight (``decay="all"``). On the
-  decoder it smooths the sentence -> state read-out, which otherwise bends around the few
-  training sentences of each state, and leaves the GRU's dynamics alone; decay on every weight
-  weakened them over 10^4 steps. Measured with the NL-initialisation loss on capture the flag
-  (docs/benchmarks.md, "NL initialisation, sentence by sentence"): ``init_weight=2,
-  weight_decay=3`` raises NL initialisation from held-out sentences by about one sentence in 30
-  but not the held-out task paraphrases, so neither is a default.
+- **Weight decay** (``weight_decay`` w, default 3; 0 gives plain Adam): AdamW's decoupled decay
+  on the read-out, i.e. the decoder and the start cell (``decay="decoder"``), or on every weight
+  (``decay="all"``). On the read-out it smooths the sentence -> state map, which otherwise bends
+  around the few training sentences of each state, and leaves the event dynamics alone; decay on
+  every weight weakened them over 10^4 steps.
+- **Start cell** (``start_cell``, default on): the start step's own recurrent weights
+  (:mod:`clare.distill.model`). With the two terms above it raised NL initialisation from
+  held-out sentences on capture the flag from 28 to 30 of 30 on two seeds, and held-out task
+  paraphrases stayed above 98.5% (docs/benchmarks.md, "NL initialisation, sentence by
+  sentence"); ``start_cell=False, init_weight=0, weight_decay=0`` is the thesis's training.
 - **Auxiliary pathway** (thesis 4.2, figure 4.11 iii): any frozen ``torch.nn.Module`` M from R^d;
   its outputs on the true sub-task embedding g_t are the targets of its outputs on h_t
   (BCE on sigmoid(M(g_t)), or MSE), weighted by ``aux_weight``. M is never updated.

@@ -208,3 +208,29 @@ def test_distill_command_trains_resumes_and_rejects_bad_usage(tmp_path, capsys):
     assert main(["distill", *files, "-o", str(out), "--paraphrases",
                  str(tmp_path / "nowhere")]) == 2
     assert main(["distill", *files, "-o", str(out), "--budget", "0"]) == 2
+
+
+def test_distill_command_trains_the_thesis_start_step_with_no_start_cell(tmp_path):
+    """`--no-start-cell --init-weight 0 --weight-decay 0` is the thesis's training: the model has
+    no W_s and records it, and the saved model loads and tracks like any other."""
+    files = [str(TASKS / "hit_the_switch.clare")]
+    tiny = ["--encoder", "hash-16", "--walks", "30", "--val-walks", "10", "--batch-size", "8",
+            "--decoder-hidden", "8", "--eval-every", "5", "--max-length", "5", "-q",
+            "--cache-dir", str(tmp_path / "cache"), "--refine-rounds", "0", "--steps", "5"]
+    for flags, own in (([], True), (["--no-start-cell", "--init-weight", "0",
+                                     "--weight-decay", "0"], False)):
+        out = tmp_path / ("own" if own else "thesis")
+        assert main(["distill", *files, "-o", str(out), *tiny, *flags]) == 0
+        meta = json.loads((out / "model.json").read_text())
+        assert meta["model"]["start_cell"] is own
+        assert meta["train"]["init_weight"] == (2.0 if own else 0.0)
+        tracker = Tracker.load(out)
+        assert (tracker.net.w_s is not None) is own
+        states, _, _ = tracker.reset(meta["automata"][0]["task"])
+        assert states.shape == (1,)
+    # a model saved before the option existed has no "start_cell" key: it loads as shared W_h
+    del meta["model"]["start_cell"]
+    (out / "model.json").write_text(json.dumps(meta))
+    old = Tracker.load(out)
+    assert old.net.w_s is None
+    assert np.array_equal(old.reset(meta["automata"][0]["task"])[0], states)
