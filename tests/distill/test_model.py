@@ -5,17 +5,24 @@ import torch
 from clare.distill.model import ModelConfig, TrackerNet
 
 
+def reference_cell(net: TrackerNet, recurrent: torch.nn.Linear) -> torch.nn.GRUCell:
+    """nn.GRUCell on [x || y] with the net's input weights and the given recurrent weights."""
+    d = net.dim
+    ref = torch.nn.GRUCell(net.w_e.in_features + d, d)
+    with torch.no_grad():
+        ref.weight_ih.copy_(torch.cat([net.w_e.weight, net.w_y.weight], dim=1))
+        ref.bias_ih.copy_(net.w_y.bias)
+        ref.weight_hh.copy_(recurrent.weight)
+        ref.bias_hh.copy_(recurrent.bias)
+    return ref
+
+
 def test_cell_with_context_equals_grucell_on_event_and_task():
     """h' = F(e, h | y) with W_y y + b computed once is nn.GRUCell on [x || y]."""
     torch.manual_seed(0)
     d, n = 8, 3
     net = TrackerNet(ModelConfig(n_events=n, dim=d, n_tasks=2, n_states=3, decoder_hidden=5))
-    ref = torch.nn.GRUCell(n + 1 + d, d)
-    with torch.no_grad():
-        ref.weight_ih.copy_(torch.cat([net.w_e.weight, net.w_y.weight], dim=1))
-        ref.bias_ih.copy_(net.w_y.bias)
-        ref.weight_hh.copy_(net.w_h.weight)
-        ref.bias_hh.copy_(net.w_h.bias)
+    ref = reference_cell(net, net.w_h)
     y = torch.randn(4, d)
     h = torch.randn(4, d)
     ev = (torch.rand(4, n) < 0.5).float()
@@ -55,12 +62,7 @@ def test_start_cell_is_a_grucell_of_its_own_and_event_steps_never_read_it():
     d, n = 8, 3
     net = TrackerNet(ModelConfig(n_events=n, dim=d, n_tasks=2, n_states=3, decoder_hidden=5,
                                  start_cell=True))
-    ref = torch.nn.GRUCell(n + 1 + d, d)
-    with torch.no_grad():
-        ref.weight_ih.copy_(torch.cat([net.w_e.weight, net.w_y.weight], dim=1))
-        ref.bias_ih.copy_(net.w_y.bias)
-        ref.weight_hh.copy_(net.w_s.weight)
-        ref.bias_hh.copy_(net.w_s.bias)
+    ref = reference_cell(net, net.w_s)
     y, h = torch.randn(4, d), torch.randn(4, d)
     ctx = net.context(y)
     x0 = torch.cat([torch.zeros(4, n), torch.ones(4, 1), y], dim=1)
