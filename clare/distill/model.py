@@ -23,7 +23,9 @@ learned step to pull a raw sentence embedding onto the tracker's own trajectory.
 With ``start_cell`` the start step has recurrent weights of its own, W_s in place of W_h (d x 3d
 more parameters): the map from a sentence embedding h0 to the start state (thesis 4.5) is then
 learned apart from the event dynamics, instead of through the W_h that must also carry every
-transition. Without it (the default) the start step shares W_h, as in the thesis's single cell.
+transition. Without it the start step shares W_h, as in the thesis's single cell; that is
+``ModelConfig``'s default, so models saved before the option load unchanged, while training
+turns it on by default (:class:`clare.distill.train.TrainConfig`).
 
 **Decoder.** D_theta: d -> ``decoder_hidden`` (ReLU) -> [task logits | state logits over the
 family's union of state names] (thesis 4.1.3, u = [alpha || q]); deliberately one hidden layer.

@@ -32,9 +32,9 @@ the state block (the outputs are then distributions).
   every weight weakened them over 10^4 steps.
 - **Start cell** (``start_cell``, default on): the start step's own recurrent weights
   (:mod:`clare.distill.model`). With the two terms above it raised NL initialisation from
-  held-out sentences on capture the flag from 28 to 30 of 30 on two seeds, and held-out task
-  paraphrases stayed above 98.5% (docs/benchmarks.md, "NL initialisation, sentence by
-  sentence"); ``start_cell=False, init_weight=0, weight_decay=0`` is the thesis's training.
+  held-out sentences on capture the flag from 28 to 30 of 30 on three seeds, with held-out
+  task paraphrases above 95% (docs/benchmarks.md, "With the start cell");
+  ``start_cell=False, init_weight=0, weight_decay=0`` is the thesis's training.
 - **Auxiliary pathway** (thesis 4.2, figure 4.11 iii): any frozen ``torch.nn.Module`` M from R^d;
   its outputs on the true sub-task embedding g_t are the targets of its outputs on h_t
   (BCE on sigmoid(M(g_t)), or MSE), weighted by ``aux_weight``. M is never updated.
