@@ -53,7 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="decoupled weight decay (AdamW; 0 gives plain Adam) "
                         f"(default {t.weight_decay})")
     parser.add_argument("--decay", choices=("all", "decoder"), default=t.decay,
-                        help=f"which weights --weight-decay decays (default {t.decay})")
+                        help="which weights --weight-decay decays: the read-out (decoder and start "
+                        f"cell) or every weight (default {t.decay})")
     parser.add_argument("--init-weight", type=float, default=t.init_weight, metavar="MU",
                         help="weight of the NL-initialisation loss on the start step from every "
                         f"sub-task sentence (default {t.init_weight})")
