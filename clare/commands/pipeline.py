@@ -51,6 +51,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robustness-steps", type=int, default=10_000,
                         help="long-run length (default 10000; 0 skips)")
     parser.add_argument("--extract", action="store_true", help="also run L* extraction")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="torch threads of the verify stage (default 1, as `clare verify`)")
     parser.add_argument("--force", action="store_true", help="redo every stage")
 
 
@@ -73,8 +75,8 @@ def run(args: argparse.Namespace) -> int:
     from clare.automata.io_json import dump
     from clare.dsl import check_file
 
-    if args.budget <= 0 or args.max_steps < 1 or args.walks < 1:
-        raise UsageError("--budget must be > 0, --max-steps and --walks >= 1")
+    if args.budget <= 0 or args.max_steps < 1 or args.walks < 1 or args.threads < 1:
+        raise UsageError("--budget must be > 0, --max-steps, --walks and --threads >= 1")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     stages_path = out / "stages.json"
@@ -171,6 +173,7 @@ def run(args: argparse.Namespace) -> int:
     # 3. verify ----------------------------------------------------------------------------
     from clare.verify import certificate
     from clare.verify.suite import SuiteConfig
+    from clare.verify.sul import torch_threads
     from clare.verify.verify_model import verify_tracker
 
     config = SuiteConfig(depth=args.depth or None, epsilon=args.epsilon or None,
@@ -185,7 +188,8 @@ def run(args: argparse.Namespace) -> int:
         status = "cached"
     else:
         print("verify: checking ...")
-        bundle, extracted = verify_tracker(tracker, model_dir, config)
+        with torch_threads(args.threads):
+            bundle, extracted = verify_tracker(tracker, model_dir, config)
         certificate.write(bundle, cert_path)
         for name, x in extracted.items():
             (out / "extracted").mkdir(exist_ok=True)

@@ -43,8 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", action="append", metavar="NAME",
                         help="check only this automaton of the family (repeatable)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random walks")
-    parser.add_argument("--threads", type=int, default=None,
-                        help="torch threads (default: torch's; 1 is faster on a busy machine)")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="torch threads (default 1: with one core busy, a pool of two made "
+                        "the exhaustive check up to 20x slower; docs/verify.md)")
     parser.add_argument("--certificate", metavar="PATH",
                         help="where to write the certificate (default MODEL_DIR/certificate.json)")
     parser.add_argument("--json", action="store_true", help="print the certificate as JSON")
@@ -76,18 +77,16 @@ def run(args: argparse.Namespace) -> int:
         from clare.verify.robustness import load_sentences
 
         sentences = load_sentences(args.init_sentences)
-    if args.threads is not None:
-        if args.threads < 1:
-            raise UsageError("--threads must be >= 1")
-        import torch
-
-        torch.set_num_threads(args.threads)
+    if args.threads < 1:
+        raise UsageError("--threads must be >= 1")
     from clare.distill.tracker import Tracker
     from clare.verify import certificate
+    from clare.verify.sul import torch_threads
     from clare.verify.verify_model import verify_tracker
 
     tracker = Tracker.load(model_dir)
-    cert, extractions = verify_tracker(tracker, model_dir, config, sentences, args.task)
+    with torch_threads(args.threads):
+        cert, extractions = verify_tracker(tracker, model_dir, config, sentences, args.task)
     out = Path(args.certificate) if args.certificate else model_dir / "certificate.json"
     certificate.write(cert, out)
     if extractions:

@@ -32,7 +32,7 @@ the state block (the outputs are then distributions).
   every weight weakened them over 10^4 steps.
 - **Start cell** (``start_cell``, default on): the start step's own recurrent weights
   (:mod:`clare.distill.model`). With the two terms above it raised NL initialisation from
-  held-out sentences on capture the flag from 28 to 30 of 30 on three seeds, with held-out
+  held-out sentences on capture the flag from 28 to 30 of 30 on four seeds, with held-out
   task paraphrases above 95% (docs/benchmarks.md, "With the start cell");
   ``start_cell=False, init_weight=0, weight_decay=0`` is the thesis's training.
 - **Auxiliary pathway** (thesis 4.2, figure 4.11 iii): any frozen ``torch.nn.Module`` M from R^d;

@@ -130,6 +130,25 @@ class DFASUL:
 SMALL_BATCH = 4096
 
 
+class torch_threads:
+    """Within the block torch runs on ``n`` threads; the previous count is restored after.
+    The commands' default is 1 (docs/verify.md, *Threads*)."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+
+    def __enter__(self) -> None:
+        import torch
+
+        self.saved = torch.get_num_threads()
+        torch.set_num_threads(self.n)
+
+    def __exit__(self, *exc: object) -> None:
+        import torch
+
+        torch.set_num_threads(self.saved)
+
+
 class _threads:
     """Run torch on one thread for small batches (restored afterwards)."""
 

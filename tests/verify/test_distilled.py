@@ -144,3 +144,31 @@ def test_verify_command_reads_init_sentences_and_prints_json(tiny_model, tmp_pat
         robust["parameters"]["starts"]
     assert [c["method"] for c in doc["checks"]] == ["exhaustive", "robustness"]
     assert main(["verify", str(tiny_model), "--task", "nope"]) == 2
+
+
+def test_verify_command_checks_on_one_thread_and_restores_the_pool(tiny_model, monkeypatch,
+                                                                     capsys):
+    """Regression: on torch's default pool a busy 2-core machine made the exhaustive check 20x
+    slower (docs/verify.md, *Threads*); the checks now run on --threads (default 1) and the
+    caller's thread count is restored."""
+    import torch
+
+    from clare.verify import verify_model
+
+    seen = []
+    real = verify_model.verify_tracker
+
+    def spy(*args, **kw):  # noqa: ANN002, ANN003, ANN202
+        seen.append(torch.get_num_threads())
+        return real(*args, **kw)
+
+    monkeypatch.setattr(verify_model, "verify_tracker", spy)
+    before = torch.get_num_threads()
+    quick = ["--depth", "1", "--epsilon", "0", "--robustness-steps", "0", "--task", "flag_return"]
+    main(["verify", str(tiny_model), *quick])
+    main(["verify", str(tiny_model), *quick, "--threads", "2"])
+    assert seen == [1, 2]
+    assert torch.get_num_threads() == before
+    capsys.readouterr()
+    assert main(["verify", str(tiny_model), *quick, "--threads", "0"]) == 2
+    assert "--threads must be >= 1" in capsys.readouterr().err
