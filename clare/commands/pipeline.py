@@ -171,9 +171,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"distill: {status}")
 
     # 3. verify ----------------------------------------------------------------------------
+    from clare.threads import torch_threads
     from clare.verify import certificate
     from clare.verify.suite import SuiteConfig
-    from clare.verify.sul import torch_threads
     from clare.verify.verify_model import verify_tracker
 
     config = SuiteConfig(depth=args.depth or None, epsilon=args.epsilon or None,

@@ -80,8 +80,8 @@ def run(args: argparse.Namespace) -> int:
     if args.threads < 1:
         raise UsageError("--threads must be >= 1")
     from clare.distill.tracker import Tracker
+    from clare.threads import torch_threads
     from clare.verify import certificate
-    from clare.verify.sul import torch_threads
     from clare.verify.verify_model import verify_tracker
 
     tracker = Tracker.load(model_dir)

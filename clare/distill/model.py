@@ -94,7 +94,7 @@ class TrackerNet(nn.Module):
     def cell(self, a: torch.Tensor, h: torch.Tensor, w_h: nn.Linear | None = None) -> torch.Tensor:
         """One GRU update given the input pre-activation a = W_e x + c (recurrent weights
         ``w_h``, by default W_h)."""
-        b = (w_h or self.w_h)(h)
+        b = (self.w_h if w_h is None else w_h)(h)
         a_r, a_z, a_n = a.chunk(3, dim=-1)
         b_r, b_z, b_n = b.chunk(3, dim=-1)
         r = torch.sigmoid(a_r + b_r)

@@ -26,7 +26,8 @@ from clare.distill.paraphrases import ParaphraseSet
 from clare.distill.refine import RefineConfig
 from clare.distill.refine import refine as refine_loop
 from clare.distill.tracker import Tracker
-from clare.distill.train import Run, TrainConfig, Trainer, _Determinism, load_checkpoint
+from clare.distill.train import Run, TrainConfig, Trainer, _determinism, load_checkpoint
+from clare.threads import torch_threads
 
 
 @dataclass
@@ -67,12 +68,8 @@ def distill(
     say = log or (lambda _msg: None)
     enc = encoder if isinstance(encoder, Encoder) else get_encoder(encoder, cache_dir=cache_dir)
     t0 = time.perf_counter()
-    threads = torch.get_num_threads()
-    torch.set_num_threads(max(1, train.threads))
-    try:
+    with torch_threads(train.threads):
         dataset = ds_mod.build(automata, enc, data, seed=train.seed, paraphrases=paraphrases)
-    finally:
-        torch.set_num_threads(threads)
     t_data = time.perf_counter() - t0
     sizes = {k: len(v) for k, v in dataset.splits.items()}
     say(f"dataset: {sizes} walks, {len(dataset.texts)} sentences ({enc.id}, d={enc.dim}) "
@@ -109,11 +106,11 @@ def distill(
     refined = None
     if refining:
         deadline = None if train.budget is None else t_train + train.budget
-        with _Determinism(train.threads):
+        with _determinism(train.threads):
             refined = refine_loop(trainer, lambda net: Tracker(net, dict(meta), enc), refine,
                                   deadline, seed=train.seed, log=say)
         run = trainer.run
-    with _Determinism(train.threads):
+    with _determinism(train.threads):
         final = trainer.evaluate_all()
     say(f"stopped ({run.stopped}) after {run.step} steps, {run.seconds:.1f}s; "
         f"best step {run.best_step}")

@@ -58,7 +58,8 @@ import json
 import math
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -71,6 +72,7 @@ from torch import nn
 from clare.distill.dataset import Dataset, Split
 from clare.distill.model import ModelConfig, TrackerNet
 from clare.errors import DistillError
+from clare.threads import torch_threads
 
 
 @dataclass(frozen=True)
@@ -126,23 +128,18 @@ class TrainConfig:
         return d
 
 
-class _Determinism:
+@contextmanager
+def _determinism(threads: int) -> Iterator[None]:
     """Within the block: a fixed thread count and deterministic algorithms; restored after, so a
     training run leaves the process's torch settings as it found them."""
-
-    def __init__(self, threads: int) -> None:
-        self.threads = max(1, threads)
-
-    def __enter__(self) -> None:
-        self._prev = (torch.get_num_threads(), torch.are_deterministic_algorithms_enabled(),
-                      torch.is_deterministic_algorithms_warn_only_enabled())
-        torch.set_num_threads(self.threads)
+    det = torch.are_deterministic_algorithms_enabled()
+    warn = torch.is_deterministic_algorithms_warn_only_enabled()
+    with torch_threads(threads):
         torch.use_deterministic_algorithms(True, warn_only=True)
-
-    def __exit__(self, *exc: object) -> None:
-        threads, det, warn = self._prev
-        torch.set_num_threads(threads)
-        torch.use_deterministic_algorithms(det, warn_only=warn)
+        try:
+            yield
+        finally:
+            torch.use_deterministic_algorithms(det, warn_only=warn)
 
 
 class _Tensors:
@@ -426,7 +423,7 @@ class Trainer:
         progress: bool | None = None,
         on_eval: Callable[[dict], None] | None = None,
     ) -> Run:
-        with _Determinism(self.config.threads):
+        with _determinism(self.config.threads):
             return self._fit(checkpoint_dir, progress, on_eval)
 
     def _fit(

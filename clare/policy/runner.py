@@ -27,6 +27,7 @@ from clare.policy.scenarios import scenario_class
 from clare.policy.skills import OracleSkills
 from clare.policy.team_events import TeamEvents, linked
 from clare.policy.tracking import DfaLayer, TrackerLayer
+from clare.threads import torch_threads
 
 
 @dataclass(frozen=True)
@@ -113,12 +114,8 @@ def simulate(automaton: Automaton, config: SimConfig, tracker=None,
              render: bool = False) -> SimResult:
     """Run ``config.episodes`` episodes of the scenario with every robot tracking ``automaton``
     (exactly, or through ``tracker`` when given) and scripted skills; return the metrics."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(max(1, config.threads))
-    try:
+    with torch_threads(config.threads):
         return _simulate(automaton, config, tracker, render)
-    finally:
-        torch.set_num_threads(before)
 
 
 def _simulate(automaton: Automaton, config: SimConfig, tracker, render: bool) -> SimResult:

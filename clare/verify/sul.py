@@ -14,6 +14,7 @@ over a family's union of states can be checked against one automaton of the fami
 from __future__ import annotations
 
 from collections.abc import Sequence
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
@@ -21,6 +22,7 @@ import numpy as np
 
 from clare.automata.automaton import Automaton
 from clare.errors import AlphabetMismatch, VerificationError
+from clare.threads import torch_threads
 
 
 @dataclass(frozen=True)
@@ -130,44 +132,9 @@ class DFASUL:
 SMALL_BATCH = 4096
 
 
-class torch_threads:
-    """Within the block torch runs on ``n`` threads; the previous count is restored after.
-    The commands' default is 1 (docs/verify.md, *Threads*)."""
-
-    def __init__(self, n: int) -> None:
-        self.n = n
-
-    def __enter__(self) -> None:
-        import torch
-
-        self.saved = torch.get_num_threads()
-        torch.set_num_threads(self.n)
-
-    def __exit__(self, *exc: object) -> None:
-        import torch
-
-        torch.set_num_threads(self.saved)
-
-
-class _threads:
+def _threads(batch: int) -> AbstractContextManager[None]:
     """Run torch on one thread for small batches (restored afterwards)."""
-
-    def __init__(self, batch: int) -> None:
-        self.small = batch < SMALL_BATCH
-
-    def __enter__(self) -> None:
-        if self.small:
-            import torch
-
-            self.saved = torch.get_num_threads()
-            if self.saved != 1:
-                torch.set_num_threads(1)
-
-    def __exit__(self, *exc: object) -> None:
-        if self.small and self.saved != 1:
-            import torch
-
-            torch.set_num_threads(self.saved)
+    return torch_threads(1) if batch < SMALL_BATCH else nullcontext()
 
 
 class TorchSUL:

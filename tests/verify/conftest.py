@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 from clare.automata.automaton import Automaton, Edge, State
 from clare.automata.guards import TRUE, AllOf, Has, Not, NotHas
+from clare.threads import torch_threads
 from clare.verify import strategies as cst
 from clare.verify.sul import DFASUL
 
@@ -100,15 +101,10 @@ class TinyGRU:
     def train(self, steps: int, batch: int = 64, length: int = 8, seed: int = 0) -> float:
         """Adam on random words labelled by the automaton; returns the last loss."""
         import numpy as np
-        import torch
 
         rng = np.random.default_rng(seed)
-        threads = torch.get_num_threads()
-        torch.set_num_threads(1)  # tiny ops: the OpenMP pool only spins on a busy machine
-        try:
+        with torch_threads(1):  # tiny ops: the OpenMP pool only spins on a busy machine
             return self._train(steps, batch, length, rng)
-        finally:
-            torch.set_num_threads(threads)
 
     def _train(self, steps, batch, length, rng) -> float:
         import numpy as np
