@@ -191,6 +191,21 @@ class Automaton:
             minterm |= vectors[..., self._event_index[e]].astype(np.int64) << bit
         return alphabet.class_of[minterm]
 
+    # -- other representations ---------------------------------------------------------------
+
+    def to_networkx(self):  # noqa: ANN201 - networkx is imported lazily
+        """This automaton as a ``networkx.MultiDiGraph`` (:mod:`clare.automata.nx`)."""
+        from clare.automata.nx import to_networkx
+
+        return to_networkx(self)
+
+    @staticmethod
+    def from_networkx(graph) -> Automaton:  # noqa: ANN001
+        """The automaton of a graph written by :meth:`to_networkx`."""
+        from clare.automata.nx import from_networkx
+
+        return from_networkx(graph)
+
     # -- running -----------------------------------------------------------------------------
 
     def step(self, q: int | str, v: StepLike) -> int:

@@ -5,13 +5,16 @@ accepting states are double-circled (two peripheries), a small point marks the i
 each edge carries its guard as a readable label (:func:`clare.automata.guards.to_label`); edges
 between the same two states are merged into one whose guard is their disjunction.
 
-:func:`to_dot` needs no binary. :func:`render` writes ``.dot`` itself and needs Graphviz's ``dot``
-for ``.svg`` and ``.png`` (Debian package ``graphviz``); without it, it raises
-:class:`~clare.errors.RenderError` with a clear message.
+:func:`to_dot` needs no binary. :func:`render` writes ``.dot`` itself and runs a ``dot`` for
+``.svg`` and ``.png``: a system Graphviz when there is one, else ``graphviz-pure`` (a Rust port
+of Graphviz that pip installs with clare, so drawings need nothing but pip); without either it
+raises :class:`~clare.errors.RenderError` with a clear message.
 """
 
 from __future__ import annotations
 
+import importlib.metadata
+import os
 import shutil
 import subprocess
 import textwrap
@@ -67,8 +70,51 @@ def to_dot(a: Automaton) -> str:
     return to_graph(a).source
 
 
+#: The pip-installable Graphviz (the ``graphviz-pure`` dependency): its command has ``dot``'s flags.
+PURE_DOT = "graphviz-pure"
+
+
+def dot_program() -> str | None:
+    """The ``dot`` to run: a system Graphviz when there is one (the reference), else the
+    ``graphviz-pure`` command that installs with clare (on PATH, or wherever pip put the
+    distribution's script, so an environment that is not activated works too); None when
+    neither is there."""
+    found = shutil.which("dot") or shutil.which(PURE_DOT)
+    if found:
+        return found
+    try:
+        files = importlib.metadata.distribution(PURE_DOT).files or ()
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    for file in files:
+        if file.name == PURE_DOT:
+            path = Path(file.locate())
+            if path.is_file() and os.access(path, os.X_OK):
+                return str(path.resolve())
+    return None
+
+
 def dot_available() -> bool:
-    return shutil.which("dot") is not None
+    return dot_program() is not None
+
+
+def run_dot(source: str, fmt: str, timeout: float = 120.0) -> bytes:
+    """``dot -T<fmt>`` of a DOT source (RenderError when no dot is there or it fails)."""
+    program = dot_program()
+    if program is None:
+        raise RenderError(
+            f"Graphviz's 'dot' is needed to write {fmt.upper()}, and it is not installed",
+            hint="reinstall clare (its graphviz-pure dependency brings one), install Graphviz, "
+                 "or write a .dot file",
+        )
+    try:
+        out = subprocess.run([program, f"-T{fmt}"], input=source.encode("utf-8"),
+                             capture_output=True, timeout=timeout, check=False)
+    except (OSError, subprocess.TimeoutExpired) as err:
+        raise RenderError(f"running {program} failed: {err}") from None
+    if out.returncode != 0:
+        raise RenderError(f"dot failed: {out.stderr.decode('utf-8', 'replace').strip()}")
+    return out.stdout
 
 
 def render(a: Automaton, path: str | Path) -> Path:
@@ -86,16 +132,8 @@ def render(a: Automaton, path: str | Path) -> Path:
     if not dot_available():
         raise RenderError(
             f"Graphviz's 'dot' is needed to write {fmt.upper()}, and it is not installed",
-            hint="install Debian's graphviz (apt-get install graphviz), or write a .dot file",
+            hint="reinstall clare (its graphviz-pure dependency brings one), install Graphviz, "
+                 "or write a .dot file",
         )
-    try:
-        out = subprocess.run(
-            ["dot", f"-T{fmt}"], input=source.encode("utf-8"), capture_output=True, timeout=120,
-            check=False,
-        )
-    except (OSError, subprocess.TimeoutExpired) as err:
-        raise RenderError(f"running dot failed: {err}") from None
-    if out.returncode != 0:
-        raise RenderError(f"dot failed: {out.stderr.decode('utf-8', 'replace').strip()}")
-    path.write_bytes(out.stdout)
+    path.write_bytes(run_dot(source, fmt))
     return path

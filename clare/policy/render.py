@@ -4,7 +4,7 @@ VMAS's own renderer draws through pyglet and needs a display (or a virtual one),
 headless machine or CI does not have. clare instead records, per step, what the scenario says
 is on the map (:class:`~clare.policy.scenarios.base.RenderItem`) and each robot's position and
 current sub-task, and draws the frames with matplotlib's Agg backend; imageio writes the file
-(GIF through Pillow; MP4 needs the ``imageio-ffmpeg`` package).
+(GIF through Pillow; MP4 through the ``imageio-ffmpeg`` dependency, which ships ffmpeg).
 """
 
 from __future__ import annotations

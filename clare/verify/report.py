@@ -12,8 +12,6 @@ import html
 import io
 import json
 import re
-import shutil
-import subprocess
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -57,17 +55,14 @@ def highlighted_dot(a: Automaton, cex: Counterexample | None) -> str:
 
 
 def svg(dot_source: str) -> str | None:
-    """``dot -Tsvg`` of a DOT source (None when Graphviz's ``dot`` is missing or fails)."""
-    if shutil.which("dot") is None:
-        return None
+    """``dot -Tsvg`` of a DOT source (None when no ``dot`` is there or it fails)."""
+    from clare.automata.dot import run_dot
+    from clare.errors import RenderError
+
     try:
-        out = subprocess.run(["dot", "-Tsvg"], input=dot_source.encode(), capture_output=True,
-                             timeout=60, check=False)
-    except (OSError, subprocess.TimeoutExpired):
+        text = run_dot(dot_source, "svg", timeout=60).decode("utf-8", "replace")
+    except RenderError:
         return None
-    if out.returncode != 0:
-        return None
-    text = out.stdout.decode("utf-8", "replace")
     return text[text.find("<svg"):]  # drop the XML prologue and DOCTYPE for inlining
 
 

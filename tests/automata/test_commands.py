@@ -1,5 +1,4 @@
 import json
-import shutil
 from pathlib import Path
 
 import pytest
@@ -74,7 +73,6 @@ def test_show_writes_dot_and_hoa(flag_return, tmp_path, capsys):
     assert main(["show", str(a), "-o", str(tmp_path / "a.pdf")]) == 2
 
 
-@pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz's dot is not installed")
 def test_show_renders_svg(flag_return, tmp_path):
     a = tmp_path / "a.json"
     io_json.dump(flag_return, a)

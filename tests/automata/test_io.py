@@ -120,16 +120,15 @@ def test_dot_source_has_descriptions_accepting_and_guards(flag_return):
     assert "__start__ -> explore" in src
 
 
-@pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz's dot is not installed")
 @settings(max_examples=10, deadline=None)
 @given(automata())
 def test_dot_output_is_well_formed(a):
-    out = subprocess.run(["dot", "-Tsvg"], input=dot.to_dot(a).encode(), capture_output=True)
+    out = subprocess.run([dot.dot_program(), "-Tsvg"], input=dot.to_dot(a).encode(),
+                         capture_output=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.lstrip().startswith(b"<?xml") and b"</svg>" in out.stdout
 
 
-@pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz's dot is not installed")
 def test_render_writes_svg_png_and_dot(flag_return, tmp_path):
     for suffix, magic in ((".svg", b"<?xml"), (".png", b"\x89PNG"), (".dot", b"digraph")):
         path = dot.render(flag_return, tmp_path / f"a{suffix}")
@@ -157,3 +156,12 @@ def test_json_hash_may_be_the_acceptance_hash(flag_return):
     d = io_json.to_dict(flag_return)
     d["hash"] = content_hash(flag_return, "acceptance")
     assert io_json.from_dict(d) == flag_return
+
+
+def test_drawings_need_only_pip(monkeypatch):
+    """Without a system Graphviz the pip-installed graphviz-pure draws (issue 15, item 7)."""
+    real_which = shutil.which
+    monkeypatch.setattr(shutil, "which", lambda name: None if name == "dot" else real_which(name))
+    program = dot.dot_program()
+    assert program is not None and program.endswith(dot.PURE_DOT)
+    assert dot.run_dot("digraph { a -> b }", "svg").lstrip().startswith(b"<?xml")

@@ -39,3 +39,13 @@ def test_mp4_without_imageio_ffmpeg_is_a_clear_error(tmp_path, monkeypatch):
                                                horizon=1), render=True)
     with pytest.raises(SimulationError, match="imageio-ffmpeg"):
         render_frames(res.frames, (1.5, 1.0), tmp_path / "ep.mp4")
+
+
+def test_render_mp4_with_the_bundled_ffmpeg(tmp_path):
+    """imageio-ffmpeg is a dependency: MP4 needs nothing but pip (issue 15, item 7)."""
+    res = simulate(hit_the_switch(), SimConfig("hit_the_switch", robots=2, episodes=1,
+                                               horizon=3), render=True)
+    out = render_frames(res.frames, scenario_class("hit_the_switch").SEMIDIMS,
+                        tmp_path / "ep.mp4")
+    reader = imageio.get_reader(out)
+    assert sum(1 for _ in reader) == 4

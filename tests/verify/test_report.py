@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-import shutil
-
-import pytest
-
 from clare.verify import report
 from clare.verify.counterexample import Counterexample
 
@@ -25,7 +21,6 @@ def test_counterexample_path_is_drawn_in_red(flag_return_automaton):
         report.RED, "")
 
 
-@pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz's dot is not installed")
 def test_svg_is_inlinable(flag_return_automaton):
     drawing = report.svg(report.highlighted_dot(flag_return_automaton, None))
     assert drawing.startswith("<svg") and drawing.rstrip().endswith("</svg>")

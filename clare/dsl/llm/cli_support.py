@@ -6,13 +6,13 @@ import argparse
 import os
 from collections.abc import Mapping
 
+from clare import bundled
 from clare.dsl.llm.backends import Backend
 from clare.dsl.llm.openai_compat import OpenAIBackend, OpenAIConfig
-from clare.dsl.llm.prompt import REPO_ROOT
 from clare.dsl.llm.replay import ReplayBackend
 from clare.errors import UsageError
 
-DEFAULT_REPLAY = REPO_ROOT / "examples" / "transcripts"
+DEFAULT_REPLAY = bundled.EXAMPLES / "transcripts"
 
 
 def add_backend_arguments(parser: argparse.ArgumentParser) -> None:

@@ -25,15 +25,14 @@ from functools import cache
 from importlib import resources
 from pathlib import Path
 
-import clare
+from clare import bundled
 from clare.dsl.llm.backends import Message
 from clare.dsl.llm.environment import Environment
 from clare.dsl.llm.expectations import ACCEPT, REJECT, Expectation, format_word
 
-#: Where the repository's docs and examples are (an editable install or a source checkout).
-REPO_ROOT = Path(clare.__file__).resolve().parent.parent
-DSL_DOC = REPO_ROOT / "docs" / "dsl.md"
-EXAMPLES_DIR = REPO_ROOT / "examples" / "tasks"
+#: The language reference and the few-shot examples, as the package ships them.
+DSL_DOC = bundled.DSL_DOC
+EXAMPLES_DIR = bundled.EXAMPLES / "tasks"
 
 #: Sections of docs/dsl.md that describe the language. A ``##`` section is kept when its title
 #: has one of these words, and so are its ``###`` subsections unless their title has a skip word
