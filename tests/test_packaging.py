@@ -203,3 +203,18 @@ def test_installed_clare_reads_its_data_from_the_package(installed, tmp_path):
                           capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert int(proc.stdout) >= 6
+
+
+def test_installed_clare_copies_out_every_example_the_checkout_has(installed, tmp_path):
+    out = _clare(installed, "examples", "ex", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    tracked = subprocess.run(["git", "ls-files", "examples"], cwd=ROOT, capture_output=True,
+                             text=True, check=True).stdout.split()
+    copied = sorted(str(p.relative_to(tmp_path / "ex")) for p in (tmp_path / "ex").rglob("*")
+                    if p.is_file())
+    assert copied == sorted(str(Path(t).relative_to("examples")) for t in tracked)
+    for t in tracked:
+        assert (tmp_path / "ex" / Path(t).relative_to("examples")).read_bytes() == \
+            (ROOT / t).read_bytes()
+    out = _clare(installed, "check", "ex/tasks/four_flags_red.clare", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr

@@ -2,8 +2,9 @@
 
 Draws a task file or an IR JSON file with Graphviz (:mod:`clare.automata.dot`): states labelled
 with their descriptions, accepting states double-circled, guards as edge labels. Without ``-o``
-the DOT source goes to stdout; ``.svg`` and ``.png`` need Graphviz's ``dot``; ``.hoa`` writes the
-HOA v1 export (:mod:`clare.automata.hoa`) instead of a drawing.
+the DOT source goes to stdout; ``.svg`` and ``.png`` run a ``dot`` (a system Graphviz, else the
+``graphviz-pure`` dependency); ``.hoa`` writes the HOA v1 export (:mod:`clare.automata.hoa`)
+instead of a drawing.
 """
 
 from __future__ import annotations
