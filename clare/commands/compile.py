@@ -10,10 +10,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 from clare.dsl.limits import add_limit_arguments, limits_from_args
-from clare.errors import UsageError
 
 HELP = "compile a task file to the automaton IR (JSON)"
 
@@ -44,7 +42,10 @@ def compile_dict(a, minimize: bool = False, observe: str = "labels") -> dict:  #
 
 def run(args: argparse.Namespace) -> int:
     from clare.dsl import check_file
+    from clare.outputs import check_writable, write_text
 
+    if args.output:
+        check_writable(args.output, what="IR file")
     result = check_file(args.file, limits_from_args(args))
     for d in result.diagnostics:
         if d.severity != "info":
@@ -55,10 +56,7 @@ def run(args: argparse.Namespace) -> int:
         return 1
     text = json.dumps(compile_dict(result.automaton, args.minimize, args.observe), indent=2)
     if args.output:
-        try:
-            Path(args.output).write_text(text + "\n", encoding="utf-8")
-        except OSError as err:
-            raise UsageError(f"cannot write {args.output}: {err.strerror or err}") from None
+        write_text(args.output, text + "\n", what="IR file")
     else:
         print(text)
     return 0

@@ -45,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
     from clare.dsl.llm import transcript as tr
     from clare.dsl.llm.cli_support import make_backend
     from clare.errors import UsageError
+    from clare.outputs import check_writable
 
     if args.n < 0 or (args.state_n is not None and args.state_n < 0):
         raise UsageError("--n and --state-n cannot be negative")
@@ -56,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
         raise TaskError(result.diagnostics)
     text = task_path.read_text(encoding="utf-8")
     out = Path(args.output) if args.output else para.default_path(task_path)
+    check_writable(out, what="paraphrase file")
     existing = para.Paraphrases.load(out) if out.exists() else None
     if existing is not None and not existing.written_by_clare and not args.force:
         raise UsageError(f"{out} was not written by clare paraphrase",
@@ -67,9 +69,11 @@ def run(args: argparse.Namespace) -> int:
         avoid = [*other.task_train, *other.task_heldout]
         for xs in (*other.states_train.values(), *other.states_heldout.values()):
             avoid += xs
-    backend, secrets = make_backend(args)
     transcript_path = Path(args.transcript) if args.transcript else \
         out.with_name(out.name.removesuffix(".toml") + ".transcript.jsonl")
+    # every output is checked before the model is asked (and paid for)
+    check_writable(transcript_path, what="transcript")
+    backend, secrets = make_backend(args)
     with tr.Transcript(transcript_path, secrets) as log:
         res = para.paraphrase(result.automaton, text, task_path.name, backend, n=args.n,
                               n_state=args.state_n, existing=existing, avoid=avoid,

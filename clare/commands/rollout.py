@@ -64,9 +64,14 @@ def run(args: argparse.Namespace) -> int:
 
     if not Path(args.model).is_dir():
         raise UsageError(f"no such model directory: {args.model}")
+    if not args.task.strip():
+        raise UsageError("--task is empty", hint="give the task sentence, e.g. --task "
+                         "\"Find the flag and defend it.\"")
+    if args.init is not None and not args.init.strip():
+        raise UsageError("--init is empty", hint="leave it out to start in the initial state")
+    word = parse_word(args.word)  # before the model is loaded: bad words fail fast
     torch.set_num_threads(1)
     tracker = Tracker.load(args.model, cache_dir=args.cache_dir)
-    word = parse_word(args.word)
     for step in word:
         for e in step:
             if e not in tracker.events:

@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 
 from clare.automata.automaton import Automaton
-from clare.automata.words import parse_word
+from clare.automata.words import MAX_WORD_STEPS, parse_word
 from clare.dsl.limits import add_limit_arguments, limits_from_args
 from clare.errors import UsageError
 
@@ -28,17 +28,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--words", dest="words_file", metavar="FILE",
                         help="read words from FILE, one per line")
     parser.add_argument("--json", action="store_true", help="print a JSON list of state lists")
+    parser.add_argument("--max-word-steps", type=int, default=MAX_WORD_STEPS, metavar="N",
+                        help=f"longest word in steps (default {MAX_WORD_STEPS})")
     add_limit_arguments(parser)
 
 
-def trace(a: Automaton, words: list[str]) -> list[list[str]]:
+def trace(a: Automaton, words: list[str], max_steps: int = MAX_WORD_STEPS) -> list[list[str]]:
     """The state-name sequence of each word (initial state first)."""
-    return [a.names(a.run(parse_word(w, a.events))) for w in words]
+    return [a.names(a.run(parse_word(w, a.events, max_steps=max_steps))) for w in words]
 
 
 def run(args: argparse.Namespace) -> int:
     from clare.dsl import load_task
 
+    if args.max_word_steps < 1:
+        raise UsageError("--max-word-steps must be at least 1")
     words = list(args.words)
     if args.words_file is not None:
         try:
@@ -49,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("no words given", hint='pass WORD arguments (e.g. "found_red;-") or '
                          "--words FILE; an empty word is \"\"")
     a = load_task(args.file, limits_from_args(args))
-    sequences = trace(a, words)
+    sequences = trace(a, words, args.max_word_steps)
     if args.json:
         print(json.dumps(sequences))
     else:

@@ -82,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
     from clare.dsl.llm.repair import translate
     from clare.dsl.llm.semantic import code_name
     from clare.errors import UsageError
+    from clare.outputs import check_writable, write_text
 
     instruction = " ".join(args.instruction.split())
     if not instruction:
@@ -94,8 +95,12 @@ def run(args: argparse.Namespace) -> int:
     if args.paraphrases < 0:
         raise UsageError("--paraphrases cannot be negative")
     output = Path(args.output)
-    if output.exists() and not args.force:
+    if output.exists() and not output.is_dir() and not args.force:
         raise UsageError(f"{output} exists", hint="pass --force to overwrite it")
+    # every output is checked before the model is asked (and paid for)
+    check_writable(output, what="task file")
+    transcript_path = Path(args.transcript) if args.transcript else tr.default_path(output)
+    check_writable(transcript_path, what="transcript")
     env = load_environment(args.env)
     expectations = parse_expectations(args.expect, env.event_names)
     examples = None
@@ -107,7 +112,6 @@ def run(args: argparse.Namespace) -> int:
         except OSError as err:
             raise UsageError(f"cannot read example {err.filename}: {err.strerror}") from None
     backend, secrets = make_backend(args)
-    transcript_path = Path(args.transcript) if args.transcript else tr.default_path(output)
     with tr.Transcript(transcript_path, secrets) as log:
         result = translate(
             instruction, env, backend, max_attempts=args.max_attempts, expectations=expectations,
@@ -116,9 +120,8 @@ def run(args: argparse.Namespace) -> int:
             session={"output": str(output)})
         if result.ok:
             assert result.text is not None
-            output.parent.mkdir(parents=True, exist_ok=True)
-            output.write_text(_header(result, backend, args, env) + result.text.rstrip() + "\n",
-                              encoding="utf-8")
+            write_text(output, _header(result, backend, args, env) + result.text.rstrip()
+                       + "\n", what="task file")
     last = result.last
     if args.json:
         print(json.dumps({

@@ -76,19 +76,25 @@ def run(args: argparse.Namespace) -> int:
     if args.init_sentences:
         from clare.verify.robustness import load_sentences
 
-        sentences = load_sentences(args.init_sentences)
+        try:
+            sentences = load_sentences(args.init_sentences)
+        except UnicodeDecodeError:
+            raise UsageError(f"{args.init_sentences}: not a UTF-8 text file",
+                             hint="give a JSON object or 'state: sentence' lines") from None
     if args.threads < 1:
         raise UsageError("--threads must be >= 1")
     from clare.distill.tracker import Tracker
+    from clare.outputs import check_writable, write_text
     from clare.threads import torch_threads
     from clare.verify import certificate
     from clare.verify.verify_model import verify_tracker
 
+    out = Path(args.certificate) if args.certificate else model_dir / "certificate.json"
+    check_writable(out, what="certificate")  # before the work, not after it
     tracker = Tracker.load(model_dir)
     with torch_threads(args.threads):
         cert, extractions = verify_tracker(tracker, model_dir, config, sentences, args.task)
-    out = Path(args.certificate) if args.certificate else model_dir / "certificate.json"
-    certificate.write(cert, out)
+    write_text(out, json.dumps(cert, indent=2) + "\n", what="certificate")  # atomic
     if extractions:
         from clare.automata.io_json import dump
 

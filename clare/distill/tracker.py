@@ -40,8 +40,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from clare.distill.checkpoint import load_model
-from clare.distill.model import ModelConfig, TrackerNet
+from clare.distill.checkpoint import finite, read_model
+from clare.distill.model import TrackerNet
 from clare.errors import DistillError
 
 TextOrTexts = str | Sequence[str | None] | np.ndarray | torch.Tensor | None
@@ -84,13 +84,13 @@ class Tracker:
     def load(cls, model_dir: str | Path, encoder: Any = None,
              cache_dir: str | Path | None = None) -> Tracker:
         """Load ``model_dir``; the encoder named in its metadata is loaded lazily (offline)."""
-        state, meta = load_model(model_dir)
-        net = TrackerNet(ModelConfig(**meta["model"]))
+        loaded = read_model(model_dir)  # metadata schema, tensor shapes and finiteness
+        net = TrackerNet(loaded.config)
         try:
-            net.load_state_dict(state)
+            net.load_state_dict(loaded.state)
         except RuntimeError as err:
             raise DistillError(f"{model_dir}: weights do not match the metadata: {err}") from None
-        tracker = cls(net, meta, encoder)
+        tracker = cls(net, loaded.meta, encoder)
         tracker._cache_dir = cache_dir
         return tracker
 
@@ -177,7 +177,7 @@ class Tracker:
         y, mask = self._vectors(task, None)
         if not bool(mask.all()):
             raise DistillError("every robot needs a task sentence")
-        return self.net.context(y)
+        return _checked(self.net.context(y), "task context")
 
     @torch.no_grad()
     def start(self, ctx: torch.Tensor, init: TextOrTexts = None,
@@ -195,7 +195,7 @@ class Tracker:
         ctx = ctx.expand(rows, -1) if ctx.shape[0] == 1 else ctx
         if ctx.shape[0] != rows:
             raise DistillError(f"{ctx.shape[0]} task contexts for a batch of {rows}")
-        return self.net.start(h0.contiguous(), ctx)
+        return _checked(self.net.start(h0.contiguous(), ctx), "start state")
 
     @torch.no_grad()
     def advance(self, h: torch.Tensor, events: Any, ctx: torch.Tensor) -> torch.Tensor:
@@ -222,7 +222,7 @@ class Tracker:
     @torch.no_grad()
     def outputs(self, h: torch.Tensor) -> Decoded:
         """Decode hidden states: state/task argmax and output probabilities ``[B, L]``."""
-        logits = self.net.decode(h)
+        logits = _checked(self.net.decode(h), "output")
         nt = len(self.tasks)
         if self.loss_kind == "ce":
             probs = torch.cat([torch.softmax(logits[..., :nt], -1),
@@ -279,6 +279,15 @@ class Tracker:
             self.step(ev)
             times.append(time.perf_counter() - t0)
         return float(np.median(times))
+
+
+def _checked(x: torch.Tensor, what: str) -> torch.Tensor:
+    """``x`` if it is finite; DistillError otherwise (a NaN must never be decoded as a state)."""
+    if not finite(x):
+        raise DistillError(f"the model computed a non-finite {what} (NaN or infinity)",
+                           hint="its weights or the sentence embedding are damaged: "
+                                "re-create the model with `clare distill`")
+    return x
 
 
 class BoundTracker:

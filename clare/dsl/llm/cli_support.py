@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 from collections.abc import Mapping
 
@@ -51,6 +52,10 @@ def make_backend(args: argparse.Namespace, environ: Mapping[str, str] | None = N
     if args.backend == "replay":
         paths = args.replay or [str(DEFAULT_REPLAY)]
         return ReplayBackend.from_paths(paths, strict=args.replay_strict), ()
+    if not (math.isfinite(args.timeout) and math.isfinite(args.backoff)
+            and math.isfinite(args.temperature)):
+        raise UsageError("--timeout, --backoff and --temperature must be finite numbers",
+                         hint="e.g. --timeout 60")
     if args.retries < 0 or args.timeout <= 0 or args.backoff < 0:
         raise UsageError("--timeout must be positive, --retries and --backoff not negative")
     if args.max_tokens is not None and args.max_tokens < 1:

@@ -7,22 +7,42 @@ in ``OPENAI_API_KEY`` (the variable's *name* can be changed; the key itself is n
 it does not show in ``ps`` or shell history). Without a model, the first one ``GET {base}/models``
 lists is used (local servers usually serve exactly one).
 
-Failures are bounded and clear: a per-request timeout, at most ``retries`` retries on 429 and 5xx
-with exponential backoff that honours ``Retry-After``, a cap on the response size, and no retry on
-a timeout, a refused connection or another 4xx. The key is sent only in the ``Authorization``
-header and is scrubbed from every message clare writes or raises.
+Failures are bounded and clear (docs/translate.md, "Security and failure model"):
+
+* **time**: one deadline, ``timeout_s``, bounds the whole wait for one answer: connecting, sending,
+  the status line and headers, the body, and any retries and their waits. A watchdog shuts the
+  socket down when it passes, so a server that trickles bytes (or a header line that never ends)
+  cannot hold clare beyond it;
+* **size**: at most ``max_response_bytes`` of body (and http.client's own caps on header lines
+  and header count);
+* **depth**: JSON is parsed only if it nests at most :data:`MAX_JSON_DEPTH` deep; ``NaN`` and
+  infinities become ``null``, lone surrogates become U+FFFD, so whatever comes back can be written
+  as strict JSON;
+* **retries**: at most ``retries`` on 429 and 5xx with exponential backoff that honours
+  ``Retry-After``; none on a timeout, a refused connection or another 4xx.
+
+Every failure is a :class:`BackendError` (a ``TranslationError``). The key is sent only in the
+``Authorization`` header and is scrubbed from every message clare writes or raises, and so is
+every piece of it of :data:`MIN_SECRET_PART` characters or more; excerpts are scrubbed *before*
+they are cut, so a cut cannot leave a piece of the key behind.
 """
 
 from __future__ import annotations
 
 import email.utils
+import functools
 import http.client
 import json
+import math
 import os
+import re
+import socket
+import threading
 import time
 import urllib.parse
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 from clare.dsl.llm.backends import (
     ENDPOINT_HINT,
@@ -37,12 +57,124 @@ DEFAULT_PUBLIC_BASE = "https://api.openai.com/v1"
 RETRY_STATUSES = frozenset({429, 500, 502, 503, 504}) | frozenset(range(505, 600))
 
 
+#: deepest JSON nesting accepted from a server (a chat answer nests about 4 deep).
+MAX_JSON_DEPTH = 64
+#: longest excerpt of a server's body quoted in an error (characters, after scrubbing).
+EXCERPT_CHARS = 300
+#: pieces of a secret this long or longer are scrubbed too (a secret shorter than this, but of
+#: 4 characters or more, is scrubbed whole).
+MIN_SECRET_PART = 8
+REDACTED = "[redacted]"
+
+
+@functools.lru_cache(maxsize=16)
+def _parts_pattern(secret: str) -> re.Pattern[str]:
+    grams = sorted({secret[i:i + MIN_SECRET_PART]
+                    for i in range(len(secret) - MIN_SECRET_PART + 1)})
+    return re.compile("|".join(re.escape(g) for g in grams))
+
+
+def _redact_parts(text: str, secret: str) -> str:
+    """Replace every maximal run of ``text`` that is a substring of ``secret`` and at least
+    :data:`MIN_SECRET_PART` long."""
+    pattern = _parts_pattern(secret)
+    out, pos = [], 0
+    while True:
+        m = pattern.search(text, pos)
+        if m is None:
+            break
+        end = m.end()
+        while end < len(text) and text[m.start():end + 1] in secret:
+            end += 1
+        out += [text[pos:m.start()], REDACTED]
+        pos = end
+    if not out:
+        return text
+    out.append(text[pos:])
+    return "".join(out)
+
+
 def redact(text: str, secrets: Sequence[str]) -> str:
-    """``text`` with every secret (of 4 characters or more) replaced by ``[redacted]``."""
+    """``text`` with every secret (of 4 characters or more) replaced by ``[redacted]``, and every
+    piece of a secret of :data:`MIN_SECRET_PART` characters or more as well."""
     for s in secrets:
         if s and len(s) >= 4:
-            text = text.replace(s, "[redacted]")
+            text = text.replace(s, REDACTED)
+            if len(s) > MIN_SECRET_PART:
+                text = _redact_parts(text, s)
     return text
+
+
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
+def clean_text(text: str) -> str:
+    """``text`` with lone surrogates (which no UTF-8 file can hold) replaced by U+FFFD."""
+    return _SURROGATE.sub("\ufffd", text)
+
+
+def clean_json(value: Any) -> Any:
+    """A JSON value made writable as strict JSON: non-finite numbers -> None, lone surrogates ->
+    U+FFFD (keys too), tuples -> lists. Depth is the caller's bound."""
+    if isinstance(value, str):
+        return clean_text(value)
+    if isinstance(value, bool) or value is None or isinstance(value, int):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {clean_text(str(k)): clean_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [clean_json(v) for v in value]
+    return clean_text(str(value))
+
+
+_JSON_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.S)
+_NOT_BRACKETS = bytes(b for b in range(256) if b not in b"[]{}")
+_BRACKETS_AS_SQUARE = bytes.maketrans(b"{}", b"[]")
+
+
+def json_depth_exceeds(data: bytes, limit: int = MAX_JSON_DEPTH) -> bool:
+    """Whether the JSON text ``data`` nests deeper than ``limit`` (brackets inside strings do not
+    count). Linear, no recursion: it runs before the parser, which recurses."""
+    if data.count(b"[") + data.count(b"{") <= limit:
+        return False
+    brackets = _JSON_STRING.sub(b"", data).translate(_BRACKETS_AS_SQUARE, _NOT_BRACKETS)
+    depth = 0
+    for c in brackets:
+        if c == 91:  # [
+            depth += 1
+            if depth > limit:
+                return True
+        else:
+            depth -= 1
+    return False
+
+
+def _finite_or_none(text: str) -> float | None:
+    x = float(text)
+    return x if math.isfinite(x) else None
+
+
+def parse_json(data: bytes) -> Any:
+    """Parse a server's JSON with the bounds of the module docstring; ValueError if it is not
+    JSON or nests deeper than :data:`MAX_JSON_DEPTH`."""
+    if json_depth_exceeds(data):
+        raise ValueError(f"JSON nested deeper than {MAX_JSON_DEPTH}")
+    try:
+        doc = json.loads(data, parse_constant=lambda _c: None, parse_float=_finite_or_none)
+    except RecursionError:
+        raise ValueError(f"JSON nested deeper than {MAX_JSON_DEPTH}") from None
+    return clean_json(doc)
+
+
+def excerpt(data: bytes | str, secrets: Sequence[str], limit: int = EXCERPT_CHARS) -> str:
+    """A printable, scrubbed excerpt of a server's body: scrubbed first, *then* cut, so the cut
+    cannot leave a piece of a secret behind; control characters become spaces."""
+    text = data.decode("utf-8", "replace") if isinstance(data, bytes) else data
+    text = redact(clean_text(text), secrets)
+    text = "".join(c if c.isprintable() else " " for c in text[: limit + 64])
+    return text[:limit].strip()
 
 
 def _strip_userinfo(url: str) -> str:
@@ -51,6 +183,18 @@ def _strip_userinfo(url: str) -> str:
         host = parts.netloc.rsplit("@", 1)[1]
         return urllib.parse.urlunsplit(parts._replace(netloc="[redacted]@" + host))
     return url
+
+
+def _no_secret(text: str) -> str:
+    return re.sub(r"//[^/@\s]*@", "//[redacted]@", text)
+
+
+def _safe_url(url: str) -> str:
+    """The URL without credentials, even when it does not parse."""
+    try:
+        return clean_text(_strip_userinfo(url))
+    except ValueError:
+        return clean_text(_no_secret(url))
 
 
 @dataclass(frozen=True)
@@ -88,14 +232,43 @@ class OpenAIConfig:
         return cfg
 
     def validate(self) -> None:
-        parts = urllib.parse.urlsplit(self.base_url)
+        """UsageError for a URL clare cannot call, a timeout that is not a positive finite
+        number, negative retries or backoff, or a key that an HTTP header cannot carry."""
+        shown = _safe_url(self.base_url)
+        hint = "e.g. http://127.0.0.1:8080/v1"
+        try:
+            parts = urllib.parse.urlsplit(self.base_url)
+            port = parts.port
+        except ValueError as err:
+            raise UsageError(f"base URL {shown!r} is malformed ({_no_secret(str(err))})",
+                             hint=hint) from None
         if parts.scheme not in ("http", "https") or not parts.hostname:
-            raise UsageError(f"base URL {_strip_userinfo(self.base_url)!r} is not an http(s) URL",
-                             hint="e.g. http://127.0.0.1:8080/v1")
+            raise UsageError(f"base URL {shown!r} is not an http(s) URL", hint=hint)
+        if port == 0:
+            raise UsageError(f"base URL {shown!r}: port 0 cannot be connected to", hint=hint)
+        if any(not c.isprintable() or c.isspace() for c in self.base_url):
+            raise UsageError(f"base URL {shown!r} contains spaces or control characters",
+                             hint=hint)
+        for name, value in (("timeout", self.timeout_s), ("backoff", self.backoff_s),
+                            ("max_backoff", self.max_backoff_s),
+                            ("max_retry_after", self.max_retry_after_s)):
+            if not isinstance(value, int | float) or not math.isfinite(value):
+                raise UsageError(f"the {name} must be a finite number of seconds, "
+                                 f"got {value!r}")
         if self.timeout_s <= 0:
             raise UsageError("the timeout must be positive")
+        if self.backoff_s < 0:
+            raise UsageError("the backoff cannot be negative")
         if self.retries < 0:
             raise UsageError("retries cannot be negative")
+        if self.temperature is not None and not math.isfinite(self.temperature):
+            raise UsageError(f"the temperature must be a finite number, got {self.temperature}")
+        if self.max_response_bytes < 1:
+            raise UsageError("the response size cap must be positive")
+        if self.api_key and not all(33 <= ord(c) < 127 for c in self.api_key):
+            raise UsageError("the API key contains spaces, control or non-ASCII characters, "
+                             "which an HTTP header cannot carry",
+                             hint="check the variable named by --api-key-env")
 
 
 class OpenAIBackend:
@@ -128,28 +301,50 @@ class OpenAIBackend:
 
     # -- HTTP ------------------------------------------------------------------------------
 
-    def _request(self, method: str, path: str, body: bytes | None) -> tuple[int, dict, bytes]:
-        """One HTTP exchange; returns (status, lower-cased headers, body)."""
+    def _request(self, method: str, path: str, body: bytes | None,
+                 deadline: float) -> tuple[int, dict, bytes]:
+        """One HTTP exchange, all of it (connect, send, headers, body) before ``deadline``
+        (``time.monotonic()``); returns (status, lower-cased headers, body). Raises
+        TimeoutError past the deadline, OSError / HTTPException / ValueError otherwise."""
         c = self.config
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            raise TimeoutError
         parts = urllib.parse.urlsplit(c.base_url)
         conn_cls = http.client.HTTPSConnection if parts.scheme == "https" else \
             http.client.HTTPConnection
-        port = parts.port
-        conn = conn_cls(parts.hostname, port, timeout=c.timeout_s)
+        conn = conn_cls(parts.hostname, parts.port, timeout=remaining)
         headers = {"Accept": "application/json", "User-Agent": "clare-translate"}
         if body is not None:
             headers["Content-Type"] = "application/json"
         if c.api_key:
             headers["Authorization"] = f"Bearer {c.api_key}"
-        target = parts.path.rstrip("/") + path
-        deadline = time.monotonic() + c.timeout_s
+        target = (parts.path.rstrip("/") + path) or "/"
+        expired = threading.Event()
+
+        def cut_off() -> None:
+            # wakes a recv/send blocked in another thread: the read sees EOF at once
+            expired.set()
+            sock = conn.sock
+            if sock is not None:
+                try:
+                    socket.socket.shutdown(sock, socket.SHUT_RDWR)
+                except OSError:
+                    pass
+
+        watchdog = threading.Timer(remaining, cut_off)
+        watchdog.daemon = True
+        watchdog.start()
         try:
+            conn.connect()
+            if expired.is_set():
+                raise TimeoutError
             conn.request(method, target, body=body, headers=headers)
             resp = conn.getresponse()
             chunks, size = [], 0
             while True:
                 remaining = deadline - time.monotonic()
-                if remaining <= 0:
+                if remaining <= 0 or expired.is_set():
                     raise TimeoutError
                 if conn.sock is not None:
                     conn.sock.settimeout(remaining)
@@ -163,41 +358,65 @@ class OpenAIBackend:
                         f"the response is larger than {c.max_response_bytes} bytes; refused",
                         hint="a task file is a few kilobytes: check --max-tokens and the server")
                 chunks.append(chunk)
+            if expired.is_set():  # the body may have been cut short by the watchdog
+                raise TimeoutError
             hdrs = {k.lower(): v for k, v in resp.getheaders()}
             return resp.status, hdrs, b"".join(chunks)
+        except BackendError:
+            raise
+        except (OSError, http.client.HTTPException, ValueError, EOFError):
+            if expired.is_set() or time.monotonic() >= deadline:
+                raise TimeoutError from None
+            raise
         finally:
+            watchdog.cancel()
             conn.close()
 
-    def _call(self, method: str, path: str, body: bytes | None,
-              log: list[dict]) -> tuple[int, dict, bytes]:
-        """``_request`` with the retry policy; every try is appended to ``log``."""
+    def _call(self, method: str, path: str, body: bytes | None, log: list[dict],
+              deadline: float | None = None) -> tuple[int, dict, bytes]:
+        """``_request`` with the retry policy, all before one deadline (``timeout_s`` from now
+        unless given); every try is appended to ``log``."""
         c = self.config
-        where = f"{_strip_userinfo(c.base_url)}{path}"
+        where = f"{_safe_url(c.base_url)}{path}"
+        if deadline is None:
+            deadline = time.monotonic() + c.timeout_s
+
+        def timed_out(entry: dict) -> BackendError:
+            log.append(entry)
+            return BackendError(
+                "timeout", f"{where} did not answer within {c.timeout_s:g} s",
+                hint="a large local model may need more time: raise --timeout", http=log)
+
         for attempt in range(c.retries + 1):
             t0 = time.monotonic()
             try:
-                status, headers, data = self._request(method, path, body)
+                status, headers, data = self._request(method, path, body, deadline)
             except TimeoutError:
-                log.append({"try": attempt + 1, "error": "timeout",
-                            "elapsed_s": round(time.monotonic() - t0, 3)})
-                raise BackendError(
-                    "timeout", f"{where} did not answer within {c.timeout_s:g} s",
-                    hint="a large local model may need more time: raise --timeout", http=log,
-                ) from None
-            except (OSError, http.client.HTTPException) as err:
+                raise timed_out({"try": attempt + 1, "error": "timeout",
+                                 "elapsed_s": round(time.monotonic() - t0, 3)}) from None
+            except BackendError as err:
+                log.append({"try": attempt + 1, "error": err.kind})
+                err.http = tuple(log)
+                raise
+            except (OSError, http.client.HTTPException, ValueError, EOFError) as err:
                 if isinstance(err, ConnectionResetError | http.client.RemoteDisconnected) and \
                         attempt < c.retries:
                     wait = min(c.max_backoff_s, c.backoff_s * 2 ** attempt)
+                    if time.monotonic() + wait >= deadline:
+                        raise timed_out({"try": attempt + 1, "error": type(err).__name__,
+                                         "elapsed_s": round(time.monotonic() - t0, 3)}) \
+                            from None
                     log.append({"try": attempt + 1, "error": type(err).__name__, "wait_s": wait})
                     self._sleep(wait)
                     continue
                 log.append({"try": attempt + 1, "error": type(err).__name__})
-                if isinstance(err, http.client.HTTPException) and \
-                        not isinstance(err, ConnectionResetError):
+                if isinstance(err, http.client.HTTPException | ValueError | EOFError) and \
+                        not isinstance(err, ConnectionResetError | UnicodeError):
                     raise BackendError("malformed", f"{where} did not answer in HTTP "
                                        f"({type(err).__name__})", hint=ENDPOINT_HINT,
                                        http=log) from None
-                reason = self._scrub(getattr(err, "strerror", None) or type(err).__name__)
+                reason = excerpt(getattr(err, "strerror", None) or type(err).__name__,
+                                 self.secrets)
                 raise BackendError("unreachable", f"cannot reach {where}: {reason}",
                                    hint=ENDPOINT_HINT, http=log) from None
             entry = {"try": attempt + 1, "status": status,
@@ -213,6 +432,11 @@ class OpenAIBackend:
                             f"{asked:g} s, more than the {c.max_retry_after_s:g} s clare waits",
                             hint="try again later", http=log)
                     wait = asked
+                if time.monotonic() + wait >= deadline:
+                    raise BackendError(
+                        "timeout", f"{where} answered {status}; waiting {wait:g} s to retry "
+                        f"would pass the {c.timeout_s:g} s timeout",
+                        hint="try again later, or raise --timeout", http=log)
                 entry["wait_s"] = wait
                 self._sleep(wait)
                 continue
@@ -220,7 +444,7 @@ class OpenAIBackend:
         raise AssertionError("unreachable")  # pragma: no cover
 
     def _fail(self, status: int, data: bytes, tries: int, log: list[dict]) -> BackendError:
-        excerpt = self._scrub(data[:300].decode("utf-8", "replace")).strip()
+        quoted = excerpt(data, self.secrets)
         reason = http.client.responses.get(status, "")
         times = f" ({tries} tries)" if tries > 1 else ""
         hint = None
@@ -231,31 +455,33 @@ class OpenAIBackend:
         elif status == 429 or status >= 500:
             hint = "the server is busy or failing: try again later, or raise --retries"
         return BackendError(
-            "http", f"{_strip_userinfo(self.config.base_url)} answered {status} {reason}{times}"
-            + (f": {excerpt}" if excerpt else ""), hint=hint, http=log)
+            "http", f"{_safe_url(self.config.base_url)} answered {status} {reason}{times}"
+            + (f": {quoted}" if quoted else ""), hint=hint, http=log)
 
     # -- the interface -----------------------------------------------------------------------
 
-    def resolve_model(self) -> str:
+    def resolve_model(self, deadline: float | None = None) -> str:
         """The configured model, or the first one the server lists."""
         if self._model:
             return self._model
         log: list[dict] = []
-        status, _, data = self._call("GET", "/models", None, log)
+        status, _, data = self._call("GET", "/models", None, log, deadline)
         if status == 200:
             try:
-                listed = json.loads(data)["data"]
-                if listed and isinstance(listed[0].get("id"), str):
-                    self._model = listed[0]["id"]
+                listed = parse_json(data)["data"]
+                if listed and isinstance(listed[0].get("id"), str) and listed[0]["id"]:
+                    self._model = self._scrub(listed[0]["id"])
                     return self._model
-            except (ValueError, KeyError, TypeError, AttributeError):
+            except (ValueError, KeyError, TypeError, AttributeError, IndexError):
                 pass
         raise BackendError("malformed", "no model was given and the server lists none",
                            hint="pass --model NAME or set OPENAI_MODEL", http=log)
 
     def complete(self, messages: Sequence[Message]) -> Completion:
-        model = self.resolve_model()
         c = self.config
+        t0 = time.monotonic()
+        deadline = t0 + c.timeout_s  # one answer: model listing, tries and waits included
+        model = self.resolve_model(deadline)
         payload: dict = {"model": model, "messages": [m.to_dict() for m in messages],
                          "stream": False}
         if c.temperature is not None:
@@ -263,28 +489,43 @@ class OpenAIBackend:
         if c.max_tokens is not None:
             payload["max_tokens"] = c.max_tokens
         log: list[dict] = []
-        t0 = time.monotonic()
         status, _, data = self._call("POST", "/chat/completions",
-                                     json.dumps(payload).encode(), log)
+                                     json.dumps(payload).encode(), log, deadline)
         elapsed = time.monotonic() - t0
         if status != 200:
             raise self._fail(status, data, len(log), log)
         try:
-            doc = json.loads(data)
+            doc = parse_json(data)
             choice = doc["choices"][0]
             text = choice["message"]["content"]
             if not isinstance(text, str):
                 raise TypeError
-        except (ValueError, KeyError, IndexError, TypeError):
-            excerpt = self._scrub(data[:200].decode("utf-8", "replace"))
-            raise BackendError("malformed", f"not a chat-completions answer: {excerpt!r}",
+        except (ValueError, KeyError, IndexError, TypeError, AttributeError):
+            raise BackendError("malformed", "not a chat-completions answer: "
+                               f"{excerpt(data, self.secrets, 200)!r}",
                                hint="is --base-url an OpenAI-compatible endpoint (…/v1)?",
                                http=log) from None
         usage = doc.get("usage") if isinstance(doc.get("usage"), dict) else None
+        finish = choice.get("finish_reason")
+        served = doc.get("model")
         # a server that echoes the key into its answer must not make clare repeat or store it
-        return Completion(text=self._scrub(text), model=str(doc.get("model") or model),
-                          elapsed_s=round(elapsed, 3), finish_reason=choice.get("finish_reason"),
-                          usage=usage, http=tuple(log))
+        return Completion(text=self._scrub(text),
+                          model=self._scrub(served if isinstance(served, str) and served
+                                            else model),
+                          elapsed_s=round(elapsed, 3),
+                          finish_reason=self._scrub(finish) if isinstance(finish, str) else None,
+                          usage=None if usage is None else _scrub_json(usage, self.secrets),
+                          http=tuple(log))
+
+
+def _scrub_json(value: Any, secrets: Sequence[str]) -> Any:
+    if isinstance(value, str):
+        return redact(value, secrets)
+    if isinstance(value, dict):
+        return {redact(k, secrets): _scrub_json(v, secrets) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_scrub_json(v, secrets) for v in value]
+    return value
 
 
 def _retry_after(value: str | None) -> float | None:
@@ -293,13 +534,15 @@ def _retry_after(value: str | None) -> float | None:
         return None
     value = value.strip()
     try:
-        return max(0.0, float(value))
+        seconds = float(value)
     except ValueError:
         pass
+    else:
+        return None if math.isnan(seconds) else max(0.0, seconds)
     try:
         when = email.utils.parsedate_to_datetime(value)
-    except (TypeError, ValueError):
+        if when is None:
+            return None
+        return max(0.0, when.timestamp() - time.time())
+    except (TypeError, ValueError, IndexError, OverflowError):
         return None
-    if when is None:
-        return None
-    return max(0.0, when.timestamp() - time.time())

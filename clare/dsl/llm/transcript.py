@@ -11,8 +11,11 @@ Format ``clare.transcript/1``, one JSON object per line, each with a ``type``:
 * ``error``: a backend failure (timeout, unreachable, HTTP error), with its kind and message.
 * ``result``: how it ended: ``ok``, ``attempts``, ``output``, the last ``diagnostics``.
 
-Every string is scrubbed of the secrets the writer was given before it is written, so a key that a
-server echoes back (in an error body, say) does not reach the disk either.
+Every string is scrubbed of the secrets the writer was given (and of every long piece of them,
+:func:`clare.dsl.llm.openai_compat.redact`) before it is written, so a key that a server echoes
+back (in an error body, say) does not reach the disk either. Every record is strict JSON: lone
+surrogates become U+FFFD and non-finite numbers ``null`` (:func:`~.openai_compat.clean_json`), so
+what a hostile server sends cannot make a record unwritable.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from clare.dsl.llm.openai_compat import redact
+from clare.dsl.llm.openai_compat import clean_json, redact
 from clare.errors import SerializationError, UsageError
 
 FORMAT = "clare.transcript/1"
@@ -35,12 +38,20 @@ def default_path(output: str | Path) -> Path:
 
 
 def _scrub(value: Any, secrets: Sequence[str]) -> Any:
+    """``value`` as strict JSON (:func:`clean_json`) with every string scrubbed of ``secrets``."""
+    value = clean_json(value)
+    if not secrets:
+        return value
+    return _redact_all(value, secrets)
+
+
+def _redact_all(value: Any, secrets: Sequence[str]) -> Any:
     if isinstance(value, str):
         return redact(value, secrets)
     if isinstance(value, dict):
-        return {_scrub(k, secrets): _scrub(v, secrets) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_scrub(v, secrets) for v in value]
+        return {redact(k, secrets): _redact_all(v, secrets) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_redact_all(v, secrets) for v in value]
     return value
 
 
@@ -50,6 +61,9 @@ class Transcript:
     def __init__(self, path: str | Path, secrets: Iterable[str] = ()) -> None:
         self.path = Path(path)
         self.secrets = tuple(s for s in secrets if s)
+        if self.path.is_dir():
+            raise UsageError(f"the transcript {self.path} is a directory",
+                             hint="give --transcript a file name")
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = self.path.open("w", encoding="utf-8")
@@ -59,9 +73,13 @@ class Transcript:
 
     def write(self, record: dict) -> None:
         clean = _scrub(record, self.secrets)
+        line = json.dumps(clean, ensure_ascii=False, allow_nan=False) + "\n"
         self.records.append(clean)
-        self._fh.write(json.dumps(clean, ensure_ascii=False) + "\n")
-        self._fh.flush()
+        try:
+            self._fh.write(line)
+            self._fh.flush()
+        except OSError as err:
+            raise UsageError(f"cannot write transcript {self.path}: {err.strerror}") from None
 
     def close(self) -> None:
         if not self._fh.closed:
