@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import socket
 import threading
+import time
 from dataclasses import dataclass, field
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
@@ -155,6 +157,117 @@ class ChatServer:
         self._thread.join(timeout=5)
 
     def __enter__(self) -> ChatServer:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+@dataclass
+class Raw:
+    """One hostile response, byte for byte: ``pieces`` are (bytes, seconds to wait before
+    sending them); then the connection is closed, or with ``hold`` kept open (sending nothing)
+    until the client hangs up or the server stops."""
+
+    pieces: list[tuple[bytes, float]] = field(default_factory=list)
+    hold: bool = False
+
+    @classmethod
+    def trickle(cls, data: bytes, every: float = 0.2, hold: bool = True) -> Raw:
+        """``data`` one byte at a time, ``every`` seconds apart."""
+        return cls([(data[i:i + 1], every) for i in range(len(data))], hold=hold)
+
+
+class RawServer:
+    """A loopback server that answers every request with the bytes of ``respond(request)``
+    (a :class:`Raw`), for hostile-server tests: slow, malformed, oversized or lying responses.
+
+    ``with RawServer(lambda req: Raw([(b"HTTP/1.1 200 OK\\r\\n...", 0)])) as s: s.base_url``.
+    Every loop is bounded: reads time out, waits end when the server stops."""
+
+    def __init__(self, respond, *, host: str = "127.0.0.1") -> None:  # noqa: ANN001
+        self.respond = respond
+        self.requests: list[bytes] = []
+        self._stop = threading.Event()
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self._sock.bind((host, 0))
+        self._sock.listen(16)
+        self._sock.settimeout(0.05)
+        self._thread = threading.Thread(target=self._serve, daemon=True)
+        self._workers: list[threading.Thread] = []
+
+    @property
+    def base_url(self) -> str:
+        return f"http://127.0.0.1:{self._sock.getsockname()[1]}/v1"
+
+    def _serve(self) -> None:
+        while not self._stop.is_set():
+            try:
+                conn, _ = self._sock.accept()
+            except (TimeoutError, OSError):
+                continue
+            t = threading.Thread(target=self._handle, args=(conn,), daemon=True)
+            t.start()
+            self._workers.append(t)
+
+    @staticmethod
+    def _read_request(conn: socket.socket) -> bytes:
+        data = b""
+        deadline = time.monotonic() + 5
+        while b"\r\n\r\n" not in data and time.monotonic() < deadline and len(data) < 1 << 20:
+            chunk = conn.recv(65536)
+            if not chunk:
+                return data
+            data += chunk
+        head, _, body = data.partition(b"\r\n\r\n")
+        length = 0
+        for line in head.split(b"\r\n")[1:]:
+            name, _, value = line.partition(b":")
+            if name.strip().lower() == b"content-length":
+                length = int(value.strip() or 0)
+        while len(body) < length and time.monotonic() < deadline:
+            chunk = conn.recv(65536)
+            if not chunk:
+                break
+            body += chunk
+        return head + b"\r\n\r\n" + body
+
+    def _handle(self, conn: socket.socket) -> None:
+        try:
+            conn.settimeout(5)
+            request = self._read_request(conn)
+            self.requests.append(request)
+            raw = self.respond(request)
+            for data, wait in raw.pieces:
+                if wait and self._stop.wait(wait):
+                    return
+                conn.sendall(data)
+            if raw.hold:  # until the client gives up (EOF) or the server stops
+                conn.settimeout(0.05)
+                while not self._stop.is_set():
+                    try:
+                        if not conn.recv(65536):
+                            break
+                    except TimeoutError:
+                        continue
+        except OSError:
+            pass  # the client hung up: that is what these tests provoke
+        finally:
+            conn.close()
+
+    def start(self) -> RawServer:
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5)
+        for t in self._workers:
+            t.join(timeout=5)
+        self._sock.close()
+
+    def __enter__(self) -> RawServer:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:
