@@ -321,12 +321,14 @@ class OpenAIBackend:
             headers["Authorization"] = f"Bearer {c.api_key}"
         target = (parts.path.rstrip("/") + path) or "/"
         expired = threading.Event()
+        # the socket, kept here: http.client drops conn.sock when a response will close the
+        # connection (HTTP/1.0, "Connection: close", no length), while the response still reads it
+        held: list[socket.socket] = []
 
         def cut_off() -> None:
             # wakes a recv/send blocked in another thread: the read sees EOF at once
             expired.set()
-            sock = conn.sock
-            if sock is not None:
+            for sock in held:
                 try:
                     socket.socket.shutdown(sock, socket.SHUT_RDWR)
                 except OSError:
@@ -337,6 +339,8 @@ class OpenAIBackend:
         watchdog.start()
         try:
             conn.connect()
+            if conn.sock is not None:
+                held.append(conn.sock)
             if expired.is_set():
                 raise TimeoutError
             conn.request(method, target, body=body, headers=headers)
@@ -346,8 +350,8 @@ class OpenAIBackend:
                 remaining = deadline - time.monotonic()
                 if remaining <= 0 or expired.is_set():
                     raise TimeoutError
-                if conn.sock is not None:
-                    conn.sock.settimeout(remaining)
+                for sock in held:
+                    sock.settimeout(remaining)
                 chunk = resp.read(64 * 1024)
                 if not chunk:
                     break

@@ -51,19 +51,24 @@ def strict_records(path) -> list[dict]:
 # -- time: a trickling server is cut off within --timeout + 1 s --------------------------------
 
 CHAT = json.dumps({"choices": [{"message": {"content": fenced(RED_TASK)}}]}).encode()
+#: (sent at once, then trickled one byte every 0.05 s)
 TRICKLES = {
-    "content-length": b"HTTP/1.1 200 OK\r\nContent-Length: %d\r\n\r\n" % len(CHAT) + CHAT,
-    "chunked": b"HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n"
-               + b"".join(b"1\r\n" + CHAT[i:i + 1] + b"\r\n" for i in range(len(CHAT))),
-    "endless-header-line": b"HTTP/1.1 200 OK\r\nX-Slow: " + b"a" * 100_000,
-    "endless-status-line": b"HTTP/1.1 200 " + b"O" * 100_000,
+    "content-length": (b"", b"HTTP/1.1 200 OK\r\nContent-Length: %d\r\n\r\n" % len(CHAT) + CHAT),
+    "chunked": (b"", b"HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n"
+                + b"".join(b"1\r\n" + CHAT[i:i + 1] + b"\r\n" for i in range(len(CHAT)))),
+    "endless-header-line": (b"", b"HTTP/1.1 200 OK\r\nX-Slow: " + b"a" * 100_000),
+    "endless-status-line": (b"", b"HTTP/1.1 200 " + b"O" * 100_000),
+    # http.client lets go of the connection's socket for these: the body must still be cut off
+    "http-1.0-body": (b"HTTP/1.0 200 OK\r\n\r\n", CHAT),
+    "connection-close-body": (b"HTTP/1.1 200 OK\r\nConnection: close\r\n\r\n", CHAT),
 }
 
 
 @pytest.mark.parametrize("how", sorted(TRICKLES))
 def test_trickling_server_is_cut_off_within_the_timeout(cli, tmp_path, how):
-    data = TRICKLES[how]
-    with RawServer(lambda _req: Raw.trickle(data, every=0.05)) as server:
+    burst, trickled = TRICKLES[how]
+    slow = Raw([(burst, 0.0)] + Raw.trickle(trickled, every=0.05).pieces, hold=True)
+    with RawServer(lambda _req: slow) as server:
         t0 = time.monotonic()
         rc, _, err = translate(cli, server.base_url, tmp_path / "red.clare")
         elapsed = time.monotonic() - t0
