@@ -128,10 +128,13 @@ def responses(draw) -> Raw:
     for c in [*cuts, len(data)]:
         pieces.append((data[last:c], draw(st.sampled_from([0.0, 0.0, 0.001, 0.005]))))
         last = c
-    if draw(st.integers(0, 39)) == 0:
+    # hypothesis favours boundary values (0, the ends of a range): a residue is rarely one, so
+    # about 1 case in 50 trickles and 1 in 50 holds, not 1 in 4
+    rare = draw(st.integers(0, 10**9)) % 50
+    if rare == 17:
         i = draw(st.integers(0, len(data)))
         pieces = [(data[:i], 0.0)] + [(data[j:j + 1], 0.05) for j in range(i, len(data))]
-    hold = framing == "close" and draw(st.integers(0, 39)) == 0  # no length, never closed
+    hold = framing == "close" and rare == 33  # no length, never closed
     return Raw(pieces, hold=hold)
 
 
