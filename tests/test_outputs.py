@@ -93,3 +93,10 @@ def test_compile_to_a_directory_is_a_usage_error_before_compiling(tmp_path, caps
     assert rc == 2 and "is a directory" in capsys.readouterr().err
     rc = main(["compile", str(TASK), "-o", str(tmp_path / "ir" / "flag.json")])
     assert rc == 0 and (tmp_path / "ir" / "flag.json").is_file()
+
+
+def test_pipeline_out_that_is_a_file_is_a_usage_error_not_a_traceback(tmp_path, capsys):
+    blocker = tmp_path / "run"
+    blocker.write_text("x")
+    rc = main(["pipeline", str(TASK), "-o", str(blocker)])
+    assert rc == 2 and "is a file, not a folder" in capsys.readouterr().err

@@ -77,19 +77,26 @@ def run(args: argparse.Namespace) -> int:
 
     if args.budget <= 0 or args.max_steps < 1 or args.walks < 1 or args.threads < 1:
         raise UsageError("--budget must be > 0, --max-steps, --walks and --threads >= 1")
+    from clare.outputs import check_writable, write_text
+
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     stages_path = out / "stages.json"
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"{out} is a file, not a folder", hint="give --out a folder")
+    check_writable(stages_path, what="pipeline record")
+    out.mkdir(parents=True, exist_ok=True)
     done: dict[str, Any] = {}
     if stages_path.is_file() and not args.force:
         try:
-            done = json.loads(stages_path.read_text())
-        except json.JSONDecodeError:
+            done = json.loads(stages_path.read_text(encoding="utf-8"))
+        except (ValueError, RecursionError):  # not JSON, not UTF-8: start afresh
+            done = {}
+        if not isinstance(done, dict):
             done = {}
     log: list[dict[str, Any]] = []
 
     def save() -> None:
-        stages_path.write_text(json.dumps(done, indent=2) + "\n")
+        write_text(stages_path, json.dumps(done, indent=2) + "\n", what="pipeline record")
 
     # 1. compile ---------------------------------------------------------------------------
     t0 = time.perf_counter()

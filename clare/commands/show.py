@@ -41,7 +41,9 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.output)
     try:
         if out.suffix.lower() == ".hoa":
-            out.write_text(hoa.to_hoa(a), encoding="utf-8")
+            from clare.outputs import write_text
+
+            write_text(out, hoa.to_hoa(a), what="drawing")
         else:
             dot.render(a, out)
     except OSError as err:
