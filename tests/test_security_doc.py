@@ -20,7 +20,7 @@ def _n(x: int) -> str:
 def test_documented_http_limits_are_the_code_s():
     cfg = OpenAIConfig(base_url="http://127.0.0.1:1/v1")
     assert cfg.max_response_bytes == 8 << 20 and "8 MiB" in DOC
-    assert f"nesting depth {openai_compat.MAX_JSON_DEPTH}" in DOC
+    assert f"`usage` cut to {openai_compat.MAX_JSON_DEPTH_KEPT} levels, 64 entries" in DOC
     assert cfg.max_backoff_s == 30 and "up to 30 s" in DOC
     assert cfg.max_retry_after_s == 120 and "up to 120 s" in DOC
     assert f"every piece of it of {openai_compat.MIN_SECRET_PART} characters" in DOC

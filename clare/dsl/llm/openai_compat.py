@@ -7,7 +7,7 @@ in ``OPENAI_API_KEY`` (the variable's *name* can be changed; the key itself is n
 it does not show in ``ps`` or shell history). Without a model, the first one ``GET {base}/models``
 lists is used (local servers usually serve exactly one).
 
-Failures are bounded and clear (docs/translate.md, "Security and failure model"):
+Failures are bounded and clear (docs/security.md):
 
 * **time**: one deadline, ``timeout_s``, bounds the whole wait for one answer: connecting, sending,
   the status line and headers, the body, and any retries and their waits. A watchdog shuts the
@@ -15,9 +15,10 @@ Failures are bounded and clear (docs/translate.md, "Security and failure model")
   cannot hold clare beyond it;
 * **size**: at most ``max_response_bytes`` of body (and http.client's own caps on header lines
   and header count);
-* **depth**: JSON is parsed only if it nests at most :data:`MAX_JSON_DEPTH` deep; ``NaN`` and
-  infinities become ``null``, lone surrogates become U+FFFD, so whatever comes back can be written
-  as strict JSON;
+* **depth**: the JSON parser's recursion guard stops deep input (a clean "not a chat-completions
+  answer", not a RecursionError); only the fields clare uses are kept, ``usage`` cut to
+  :data:`MAX_JSON_DEPTH_KEPT` levels; ``NaN`` and infinities become ``null``, lone surrogates
+  U+FFFD, so whatever comes back can be written as strict JSON;
 * **retries**: at most ``retries`` on 429 and 5xx with exponential backoff that honours
   ``Retry-After``; none on a timeout, a refused connection or another 4xx.
 
@@ -57,8 +58,8 @@ DEFAULT_PUBLIC_BASE = "https://api.openai.com/v1"
 RETRY_STATUSES = frozenset({429, 500, 502, 503, 504}) | frozenset(range(505, 600))
 
 
-#: deepest JSON nesting accepted from a server (a chat answer nests about 4 deep).
-MAX_JSON_DEPTH = 64
+#: deepest nesting of a server's ``usage`` object kept in the transcript (deeper parts dropped).
+MAX_JSON_DEPTH_KEPT = 4
 #: longest excerpt of a server's body quoted in an error (characters, after scrubbing).
 EXCERPT_CHARS = 300
 #: pieces of a secret this long or longer are scrubbed too (a secret shorter than this, but of
@@ -68,29 +69,34 @@ REDACTED = "[redacted]"
 
 
 @functools.lru_cache(maxsize=16)
-def _parts_pattern(secret: str) -> re.Pattern[str]:
-    grams = sorted({secret[i:i + MIN_SECRET_PART]
-                    for i in range(len(secret) - MIN_SECRET_PART + 1)})
-    return re.compile("|".join(re.escape(g) for g in grams))
+def _grams(secret: str) -> tuple[str, ...]:
+    return tuple(sorted({secret[i:i + MIN_SECRET_PART]
+                         for i in range(len(secret) - MIN_SECRET_PART + 1)}))
 
 
 def _redact_parts(text: str, secret: str) -> str:
-    """Replace every maximal run of ``text`` that is a substring of ``secret`` and at least
-    :data:`MIN_SECRET_PART` long."""
-    pattern = _parts_pattern(secret)
-    out, pos = [], 0
-    while True:
-        m = pattern.search(text, pos)
-        if m is None:
-            break
-        end = m.end()
-        while end < len(text) and text[m.start():end + 1] in secret:
-            end += 1
-        out += [text[pos:m.start()], REDACTED]
-        pos = end
-    if not out:
+    """Replace every run of ``text`` made of pieces of ``secret`` at least
+    :data:`MIN_SECRET_PART` long. One C-speed ``str.find`` scan per piece: linear in the text."""
+    spans: list[tuple[int, int]] = []
+    for gram in _grams(secret):
+        i = text.find(gram)
+        while i != -1:
+            end = i + MIN_SECRET_PART
+            while end < len(text) and end - i < len(secret) and text[i:end + 1] in secret:
+                end += 1
+            spans.append((i, end))
+            i = text.find(gram, max(i + 1, end - MIN_SECRET_PART + 1))
+    if not spans:
         return text
-    out.append(text[pos:])
+    spans.sort()
+    out, pos, cur_start, cur_end = [], 0, *spans[0]
+    for a, b in spans[1:]:
+        if a <= cur_end:  # overlapping or touching: one run
+            cur_end = max(cur_end, b)
+            continue
+        out += [text[pos:cur_start], REDACTED]
+        pos, cur_start, cur_end = cur_end, a, b
+    out += [text[pos:cur_start], REDACTED, text[cur_end:]]
     return "".join(out)
 
 
@@ -129,43 +135,41 @@ def clean_json(value: Any) -> Any:
     return clean_text(str(value))
 
 
-_JSON_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.S)
-_NOT_BRACKETS = bytes(b for b in range(256) if b not in b"[]{}")
-_BRACKETS_AS_SQUARE = bytes.maketrans(b"{}", b"[]")
-
-
-def json_depth_exceeds(data: bytes, limit: int = MAX_JSON_DEPTH) -> bool:
-    """Whether the JSON text ``data`` nests deeper than ``limit`` (brackets inside strings do not
-    count). Linear, no recursion: it runs before the parser, which recurses."""
-    if data.count(b"[") + data.count(b"{") <= limit:
-        return False
-    brackets = _JSON_STRING.sub(b"", data).translate(_BRACKETS_AS_SQUARE, _NOT_BRACKETS)
-    depth = 0
-    for c in brackets:
-        if c == 91:  # [
-            depth += 1
-            if depth > limit:
-                return True
-        else:
-            depth -= 1
-    return False
-
-
 def _finite_or_none(text: str) -> float | None:
     x = float(text)
     return x if math.isfinite(x) else None
 
 
 def parse_json(data: bytes) -> Any:
-    """Parse a server's JSON with the bounds of the module docstring; ValueError if it is not
-    JSON or nests deeper than :data:`MAX_JSON_DEPTH`."""
-    if json_depth_exceeds(data):
-        raise ValueError(f"JSON nested deeper than {MAX_JSON_DEPTH}")
+    """Parse a server's JSON; ValueError if it is not JSON. ``NaN`` and infinities (and numbers
+    too large for a float) become None. Nesting is bounded by the C parser's recursion guard
+    (a RecursionError near the interpreter's limit, about 1,000 levels, before the stack is at
+    risk), turned into a ValueError here. Strings are returned as parsed: callers take the
+    fields they use through :func:`clean_text` / :func:`small_json`."""
     try:
-        doc = json.loads(data, parse_constant=lambda _c: None, parse_float=_finite_or_none)
+        return json.loads(data, parse_constant=lambda _c: None, parse_float=_finite_or_none)
     except RecursionError:
-        raise ValueError(f"JSON nested deeper than {MAX_JSON_DEPTH}") from None
-    return clean_json(doc)
+        raise ValueError("JSON nested too deeply") from None
+
+
+def small_json(value: Any, depth: int = MAX_JSON_DEPTH_KEPT, width: int = 64) -> Any:
+    """A bounded, strict-JSON copy of ``value`` for the transcript (``usage``): at most ``depth``
+    levels and ``width`` entries per level, strings of at most 200 characters; what is beyond is
+    dropped. Never recurses deeper than ``depth``."""
+    if isinstance(value, str):
+        return clean_text(value[:200])
+    if isinstance(value, bool) or value is None or isinstance(value, int):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if depth <= 0:
+        return None
+    if isinstance(value, dict):
+        return {clean_text(str(k)[:200]): small_json(v, depth - 1, width)
+                for k, v in list(value.items())[:width]}
+    if isinstance(value, list):
+        return [small_json(v, depth - 1, width) for v in value[:width]]
+    return None
 
 
 def excerpt(data: bytes | str, secrets: Sequence[str], limit: int = EXCERPT_CHARS) -> str:
@@ -474,7 +478,7 @@ class OpenAIBackend:
             try:
                 listed = parse_json(data)["data"]
                 if listed and isinstance(listed[0].get("id"), str) and listed[0]["id"]:
-                    self._model = self._scrub(listed[0]["id"])
+                    self._model = self._scrub(clean_text(listed[0]["id"][:200]))
                     return self._model
             except (ValueError, KeyError, TypeError, AttributeError, IndexError):
                 pass
@@ -513,12 +517,14 @@ class OpenAIBackend:
         finish = choice.get("finish_reason")
         served = doc.get("model")
         # a server that echoes the key into its answer must not make clare repeat or store it
-        return Completion(text=self._scrub(text),
-                          model=self._scrub(served if isinstance(served, str) and served
-                                            else model),
+        return Completion(text=self._scrub(clean_text(text)),
+                          model=self._scrub(clean_text(served[:200]) if isinstance(served, str)
+                                            and served else model),
                           elapsed_s=round(elapsed, 3),
-                          finish_reason=self._scrub(finish) if isinstance(finish, str) else None,
-                          usage=None if usage is None else _scrub_json(usage, self.secrets),
+                          finish_reason=self._scrub(clean_text(finish[:100]))
+                          if isinstance(finish, str) else None,
+                          usage=None if usage is None else _scrub_json(small_json(usage),
+                                                                       self.secrets),
                           http=tuple(log))
 
 

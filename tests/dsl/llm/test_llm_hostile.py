@@ -100,7 +100,7 @@ def test_deeply_nested_json_body_is_a_malformed_answer_not_a_recursion_error(ser
     server = serve([Reply(raw=b"[" * 5000 + b"]" * 5000)])
     rc, _, err = translate(cli, server.base_url, tmp_path / "red.clare")
     assert rc == 1 and "not a chat-completions answer" in err and "Traceback" not in err
-    with pytest.raises(ValueError, match="nested deeper"):
+    with pytest.raises(ValueError, match="nested too deeply"):
         parse_json(b'{"a": ' * 100_000 + b"1" + b"}" * 100_000)
     # brackets inside strings are not nesting
     assert parse_json(json.dumps({"t": "[" * 5000}).encode()) == {"t": "[" * 5000}
@@ -261,3 +261,17 @@ def test_transcript_read_back_of_a_hostile_exchange(serve, cli, tmp_path):
     recs = list(tr.read(tmp_path / "red.transcript.jsonl"))
     (ex,) = [r for r in recs if r["type"] == "exchange"]
     assert ex["answer"] == "\U00010000 ok \ufffd"  # a valid pair kept, a lone half replaced
+
+
+def test_deep_or_wide_usage_is_cut_before_the_transcript(serve, cli, tmp_path):
+    deep = '{"a": ' * 500 + "1" + "}" * 500
+    wide = "{" + ", ".join(f'"k{i}": {i}' for i in range(1000)) + "}"
+    body = _chat_body(json.dumps(fenced(RED_TASK)), usage='{"deep": D, "wide": W}'.replace(
+        "D", deep).replace("W", wide))
+    server = serve([Reply(raw=body)])
+    rc, _, err = translate(cli, server.base_url, tmp_path / "red.clare")
+    assert rc == 0, err
+    (ex,) = [r for r in strict_records(tmp_path / "red.transcript.jsonl")
+             if r["type"] == "exchange"]
+    assert ex["usage"]["deep"] == {"a": {"a": {"a": None}}}
+    assert len(ex["usage"]["wide"]) == 64
