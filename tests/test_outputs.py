@@ -100,3 +100,10 @@ def test_pipeline_out_that_is_a_file_is_a_usage_error_not_a_traceback(tmp_path, 
     blocker.write_text("x")
     rc = main(["pipeline", str(TASK), "-o", str(blocker)])
     assert rc == 2 and "is a file, not a folder" in capsys.readouterr().err
+
+
+def test_distill_output_that_is_a_file_is_a_usage_error_before_training(tmp_path, capsys):
+    blocker = tmp_path / "model"
+    blocker.write_text("x")
+    rc = main(["distill", str(TASK), "-o", str(blocker), "--encoder", "hash-16"])
+    assert rc == 2 and "is a file, not a model directory" in capsys.readouterr().err

@@ -135,6 +135,13 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--budget must be positive")
     if args.paraphrases is not None and not Path(args.paraphrases).is_dir():
         raise UsageError(f"--paraphrases {args.paraphrases}: not a directory")
+    # the model directory is checked before the (long) training, not after it
+    from clare.outputs import check_writable
+
+    out_dir = Path(args.output)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"-o {out_dir} is a file, not a model directory")
+    check_writable(out_dir / "model.safetensors", what="model")
     try:
         data, train, refine = _configs(args)
     except Exception as err:  # a DistillError from a config check is bad usage here
