@@ -85,10 +85,10 @@ def parse_word(text: str, events: Iterable[str] | None = None, *,
         for name in names:
             if not _NAME.match(name):
                 raise UsageError(
-                    f"{name[:60]!r} is not an event name (in word {_shown(text)})", hint=hint)
+                    f"{_shown(name)} is not an event name (in word {_shown(text)})", hint=hint)
             if known is not None and name not in known:
                 suggestion = did_you_mean(name, known) or "the events are " + ", ".join(known)
-                raise UsageError(f"unknown event {name!r} in word {_shown(text)}",
+                raise UsageError(f"unknown event {_shown(name)} in word {_shown(text)}",
                                  hint=suggestion)
         steps.append(frozenset(names))
     return steps
