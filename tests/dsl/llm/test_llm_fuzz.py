@@ -30,7 +30,10 @@ CASES = max(500, int(5000 * SCALE))
 KEY = "sk-fuzz-ABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789"
 PIECES = [KEY[i:i + 12] for i in range(len(KEY) - 11)]
 TIMEOUT = 0.5
-SLACK = 1.5  # generous: the machine is shared; the deterministic tests assert + 1 s
+#: generous, since a shared CI machine can stall any single case for a second or two; the
+#: deterministic trickle tests (test_llm_hostile.py) pin the issue's bound of --timeout + 1 s,
+#: and a trickle here lasts far longer than this unless it is cut off
+SLACK = 4.0
 
 ECHOES = st.sampled_from([
     "", KEY, f"Bearer {KEY}", KEY[:30], KEY[4:], KEY[10:25], KEY[:12] + " " + KEY[12:],
@@ -131,9 +134,10 @@ def responses(draw) -> Raw:
     # hypothesis favours boundary values (0, the ends of a range): a residue is rarely one, so
     # about 1 case in 50 trickles and 1 in 50 holds, not 1 in 4
     rare = draw(st.integers(0, 10**9)) % 50
-    if rare == 17:
+    if rare == 17:  # then held open: if not cut off, at least 10 s
         i = draw(st.integers(0, len(data)))
         pieces = [(data[:i], 0.0)] + [(data[j:j + 1], 0.05) for j in range(i, len(data))]
+        return Raw(pieces + [(b"", 10.0)], hold=True)
     hold = framing == "close" and rare == 33  # no length, never closed
     return Raw(pieces, hold=hold)
 
