@@ -17,7 +17,9 @@ safetensors or torch. :func:`save_model` writes both files atomically (temp file
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -113,7 +115,8 @@ def _str_list(x: object) -> bool:
 def validate_metadata(meta: object, where: Path) -> Any:
     """Check ``meta`` against the ``clare.tracker/1`` schema; the :class:`ModelConfig` it
     declares. Required: ``format``; ``model`` (positive integer sizes, each within
-    :data:`MAX_SIZES`, optional ``start_cell`` boolean); ``family`` (``events``, ``states``,
+    :data:`MAX_SIZES`, and every other field of :class:`ModelConfig` of its default's type, so a
+    field added there is checked without a change here); ``family`` (``events``, ``states``,
     ``tasks``: lists of distinct names whose lengths match the sizes); ``encoder`` (``id``, ``dim``
     equal to the model's). Optional, checked when present: ``automata`` (one entry per task, each
     with a ``name`` and a list of ``states`` with ``name`` and ``description``), ``train.loss``."""
@@ -126,21 +129,34 @@ def validate_metadata(meta: object, where: Path) -> Any:
     model = meta.get("model")
     if not isinstance(model, dict):
         raise _bad(where, "no \"model\" object (the model's sizes)")
-    unknown = sorted(set(model) - {*MAX_SIZES, "start_cell"})
+    fields = {f.name: f for f in dataclasses.fields(ModelConfig)}
+    unknown = sorted(set(model) - set(fields))
     if unknown:
         raise _bad(where, f"unknown model fields {unknown}")
-    sizes = {}
-    for name, most in MAX_SIZES.items():
-        if name not in model and name == "decoder_hidden":
+    values: dict[str, Any] = {}
+    for name, f in fields.items():
+        has_default = f.default is not dataclasses.MISSING
+        if name not in model and has_default:
             continue
         value = model.get(name)
-        if not _is_int(value) or not 1 <= value <= most:
-            raise _bad(where, f"model.{name} must be an integer in 1..{most}, got {value!r}")
-        sizes[name] = value
-    start_cell = model.get("start_cell", False)
-    if not isinstance(start_cell, bool):
-        raise _bad(where, f"model.start_cell must be true or false, got {start_cell!r}")
-    config = ModelConfig(**sizes, start_cell=start_cell)
+        kind = type(f.default) if has_default else int
+        if kind is bool:
+            if not isinstance(value, bool):
+                raise _bad(where, f"model.{name} must be true or false, got {value!r}")
+        elif kind is int:
+            most = MAX_SIZES.get(name, 1 << 16)
+            if not _is_int(value) or not 1 <= value <= most:
+                raise _bad(where, f"model.{name} must be an integer in 1..{most}, "
+                                  f"got {value!r}")
+        elif kind is float:
+            if not isinstance(value, int | float) or isinstance(value, bool) or \
+                    not math.isfinite(value):
+                raise _bad(where, f"model.{name} must be a finite number, got {value!r}")
+        elif not isinstance(value, kind):
+            raise _bad(where, f"model.{name} must be a {kind.__name__}, got {value!r}")
+        values[name] = value
+    config = ModelConfig(**values)
+    sizes = {k: getattr(config, k) for k in ("n_events", "n_states", "n_tasks")}
     family = meta.get("family")
     if not isinstance(family, dict):
         raise _bad(where, "no \"family\" object (events, states, tasks)")
