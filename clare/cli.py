@@ -31,6 +31,7 @@ COMMANDS: dict[str, str] = {
     "verify": "verify",
     "pipeline": "pipeline",
     "simulate": "simulate",
+    "export": "export",
 }
 
 #: one-line help, kept here so ``clare --help`` imports no command module.
@@ -47,6 +48,7 @@ SUMMARIES: dict[str, str] = {
     "verify": "check a distilled model against its automata",
     "pipeline": "check, compile, distil and verify, and write a report",
     "simulate": "run a multi-robot scenario with automata in the loop",
+    "export": "export a distilled model as an ONNX bundle that runs without torch",
 }
 
 

@@ -72,6 +72,10 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"{model_dir}: no such model directory",
                          hint="create one with `clare distill TASK_FILES... -o MODEL_DIR`")
     config = _config(args)
+    if (model_dir / "manifest.json").is_file():  # an exported bundle (clare export)
+        from clare.verify.bundle import run_command
+
+        return run_command(args, config)
     sentences = None
     if args.init_sentences:
         from clare.verify.robustness import load_sentences

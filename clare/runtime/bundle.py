@@ -1,0 +1,220 @@
+"""A bundle at run time: the exported tracker, stepped with numpy or onnxruntime, no torch.
+
+::
+
+    bundle = Bundle.load("runs/ctf-bundle")            # checks every file's hash
+    bundle.reset(task="flag_defend")                   # or an instruction the bundle caches
+    state, description, action = bundle.step({"found_flag"})   # one robot
+    bundle.reset("Find the flag and defend it.", batch=8)
+    out = bundle.step(events)                          # events: bool [8, n]; out.state: 8 names
+
+``reset`` takes the instruction (a task sentence) or a task name; ``init`` optionally starts the
+robots in a sub-task, named by a state or by a sentence (thesis 4.5, h0 = E(sentence)). Sentences
+are looked up in the bundle's cached embeddings; a sentence the bundle does not cache needs an
+encoder (``Bundle.load(..., encoder=...)``, anything with ``encode(list[str]) -> [N, d]``).
+
+``action`` is None: a bundle holds no policy yet (``clare export --policy`` is not built, see
+docs/export.md). The event step and the decode are one call, so a control tick costs one
+engine call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from clare.runtime import engines
+from clare.runtime.manifest import BundleError, read
+
+Texts = str | Sequence[str | None] | None
+
+
+@dataclass(frozen=True)
+class Step:
+    """Decoded outputs of one step: for one robot a name and a description, for a batch tuples
+    of them. Unpacks as ``state, description, action``."""
+
+    state: str | tuple[str, ...]
+    description: str | tuple[str, ...]
+    action: Any
+    #: state indices into ``Bundle.states`` (an int, or an int array for a batch)
+    index: Any
+    #: the decoded task's name (one robot) or names (batch)
+    task: str | tuple[str, ...]
+    #: the decoder's logits ``[B, L]`` over ``Bundle.labels``
+    logits: np.ndarray = field(repr=False)
+
+    def __iter__(self) -> Iterator[Any]:
+        return iter((self.state, self.description, self.action))
+
+
+class Bundle:
+    """An exported tracker (module docstring). ``engine``: ``"numpy"`` (default; fastest for
+    a few robots) or ``"onnx"`` (onnxruntime; for large batches)."""
+
+    def __init__(self, root: Path, manifest: dict[str, Any], files: dict[str, bytes],
+                 engine: str = "numpy", threads: int = 1, encoder: Any = None) -> None:
+        self.root = root
+        self.manifest = manifest
+        self.hash: str = manifest["content_hash"]
+        self.events: tuple[str, ...] = tuple(manifest["events"])
+        self.states: tuple[str, ...] = tuple(manifest["states"])
+        self.tasks: tuple[str, ...] = tuple(manifest["tasks"])
+        self.labels: tuple[str, ...] = self.tasks + self.states
+        self.automata: list[dict[str, Any]] = manifest["automata"]
+        self.engine = engines.make(engine, {k: files[v] for k, v in manifest["graphs"].items()},
+                                   threads)
+        self.encoder = encoder
+        self._index = {e: i for i, e in enumerate(self.events)}
+        self._embeddings = {t: np.asarray(v, dtype=np.float32)
+                            for t, v in manifest["embeddings"].items()}
+        self._nt = len(self.tasks)
+        #: descriptions[task][state]: the sub-task sentence of each state (empty if none)
+        self._desc = [[""] * len(self.states) for _ in self.tasks]
+        for j, a in enumerate(self.automata):
+            for s in a["states"]:
+                self._desc[j][self.states.index(s["name"])] = s["description"]
+        self._h: np.ndarray | None = None
+        self._ctx: np.ndarray | None = None
+        self._task: np.ndarray | None = None
+        self._single = True
+
+    @classmethod
+    def load(cls, path: str | Path, engine: str = "numpy", threads: int = 1,
+             encoder: Any = None) -> Bundle:
+        """Read ``path`` (every file checked against the manifest's hashes)."""
+        root = Path(path)
+        manifest, files = read(root)
+        return cls(root, manifest, files, engine, threads, encoder)
+
+    # -- sentences -----------------------------------------------------------------------------
+
+    def embed(self, texts: Sequence[str]) -> np.ndarray:
+        """Embeddings ``[N, d]``: from the bundle's cache, else from the encoder."""
+        todo = [t for t in dict.fromkeys(texts) if t not in self._embeddings]
+        if todo:
+            if self.encoder is None:
+                raise BundleError(
+                    f"the bundle caches no embedding of {todo[0]!r} and has no encoder",
+                    hint="use a task name or a cached sentence (Bundle.sentences), or load "
+                    "with encoder=... (docs/export.md, 'New instructions')")
+            vecs = np.asarray(self.encoder.encode(todo), dtype=np.float32)
+            for t, v in zip(todo, vecs, strict=True):
+                self._embeddings[t] = v
+        return np.stack([self._embeddings[t] for t in texts])
+
+    @property
+    def sentences(self) -> tuple[str, ...]:
+        """The sentences whose embeddings the bundle caches."""
+        return tuple(self.manifest["embeddings"])
+
+    def task_index(self, name: str) -> int:
+        if name not in self.tasks:
+            raise BundleError(f"no task {name!r} in the bundle", hint=f"its tasks are "
+                              f"{list(self.tasks)}")
+        return self.tasks.index(name)
+
+    def _init_text(self, task: int | None, init: str) -> str:
+        """A state name of the task (-> its description) or a sentence, as given."""
+        if task is not None and init in self.states:
+            desc = self._desc[task][self.states.index(init)]
+            if desc:
+                return desc
+        return init
+
+    # -- stepping ------------------------------------------------------------------------------
+
+    def reset(self, instruction: Texts = None, *, task: str | Sequence[str] | None = None,
+              init: Texts = None, batch: int = 1) -> Step:
+        """Start ``batch`` robots on an instruction (sentence) or task (name); returns the
+        decoded start step."""
+        if (instruction is None) == (task is None):
+            raise BundleError("give an instruction or a task name (one of them)")
+        if task is not None:
+            names = [task] if isinstance(task, str) else list(task)
+            idx = [self.task_index(t) for t in names]
+            texts = [self.automata[j]["task"] for j in idx]
+        else:
+            texts = [instruction] if isinstance(instruction, str) else list(instruction)
+            known = {a["task"]: j for j, a in enumerate(self.automata)}
+            idx = [known.get(t) for t in texts]
+        rows = max(batch, len(texts))
+        for n in (len(texts),) + ((len(init),) if init is not None and not isinstance(
+                init, str) else ()):
+            if n not in (1, rows):
+                raise BundleError(f"{n} sentences for a batch of {rows} robots")
+        ctx = self.engine.context(self.embed(texts))
+        h0 = np.zeros((rows, self.engine_dim), dtype=np.float32)
+        if init is not None:
+            inits = [init] * rows if isinstance(init, str) else list(init)
+            if len(inits) == 1:
+                inits = inits * rows
+            for r, text in enumerate(inits):
+                if text is not None:
+                    j = idx[r if len(idx) > 1 else 0]
+                    h0[r] = self.embed([self._init_text(j, text)])[0]
+        if ctx.shape[0] == 1 and rows > 1:
+            ctx = np.ascontiguousarray(np.broadcast_to(ctx, (rows, ctx.shape[1])))
+        h, logits = self.engine.start(h0, ctx)
+        self._ctx, self._h = ctx, h
+        decoded_task = logits[:, : self._nt].argmax(-1)
+        self._task = np.asarray([decoded_task[r] if (j := idx[r if len(idx) > 1 else 0]) is None
+                                 else j for r in range(rows)], dtype=np.int64)
+        self._single = rows == 1 and batch == 1
+        return self._result(logits)
+
+    @property
+    def engine_dim(self) -> int:
+        return int(self.manifest["model"]["dim"])
+
+    @property
+    def hidden(self) -> np.ndarray:
+        """The robots' hidden states ``[B, d]`` (read-only)."""
+        if self._h is None:
+            raise BundleError("call reset(...) first")
+        return self._h
+
+    def vector(self, names: Iterable[str]) -> np.ndarray:
+        """A set of true event names -> a bool vector in ``events`` order."""
+        v = np.zeros(len(self.events), dtype=bool)
+        for e in names:
+            i = self._index.get(e)
+            if i is None:
+                raise BundleError(f"unknown event {e!r}; the bundle reads {list(self.events)}")
+            v[i] = True
+        return v
+
+    def step(self, events: Any) -> Step:
+        """Advance every robot by one event vector: a bool array ``[n]`` (one robot) or
+        ``[B, n]``, or a set of event names (one robot)."""
+        if self._h is None:
+            raise BundleError("call reset(...) before step(events)")
+        if not isinstance(events, np.ndarray):
+            events = self.vector(events) if isinstance(events, set | frozenset | list | tuple) \
+                and all(isinstance(e, str) for e in events) else np.asarray(events)
+        if events.ndim == 1:
+            events = events.reshape(1, -1)
+        if events.shape != (self._h.shape[0], len(self.events)):
+            raise BundleError(f"events of shape {events.shape}; the bundle steps "
+                              f"{self._h.shape[0]} robot(s) on {len(self.events)} events "
+                              f"{list(self.events)}")
+        self._h, logits = self.engine.step(self._h, events.astype(np.float32), self._ctx)
+        return self._result(logits)
+
+    def _result(self, logits: np.ndarray) -> Step:
+        nt = self._nt
+        if self._single:
+            s = int(logits[0, nt:].argmax())
+            name = self.states[s]
+            return Step(name, self._desc[int(self._task[0])][s], None, s,
+                        self.tasks[int(logits[0, :nt].argmax())], logits)
+        s = logits[:, nt:].argmax(-1)
+        t = logits[:, :nt].argmax(-1)
+        return Step(tuple(self.states[i] for i in s),
+                    tuple(self._desc[j][i] for j, i in zip(self._task.tolist(), s.tolist(),
+                                                           strict=True)),
+                    None, s, tuple(self.tasks[i] for i in t), logits)

@@ -1,0 +1,162 @@
+"""clare.runtime: the bundle at run time, without torch."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from clare.runtime import Bundle, BundleError
+
+ROOT = Path(__file__).resolve().parents[2]
+
+#: import torch, sentence_transformers or onnx (the protobuf package) and fail
+NO_TORCH = """
+import importlib.abc, sys
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in ("torch", "sentence_transformers", "onnx", "transformers"):
+            raise ImportError("blocked: " + name)
+sys.meta_path.insert(0, Block())
+"""
+
+
+def test_runtime_runs_in_a_process_where_torch_cannot_be_imported(tiny_bundle):
+    code = NO_TORCH + f"""
+import json
+from clare.runtime import Bundle
+out = {{}}
+for engine in ("numpy", "onnx"):
+    b = Bundle.load({str(tiny_bundle)!r}, engine=engine)
+    b.reset(task="flag_return")
+    out[engine] = [b.step(e).state for e in ({{"found_flag"}}, set(), {{"on_base"}})]
+out["modules"] = sorted(m for m in sys.modules if m.split(".")[0] in ("torch", "onnx"))
+print(json.dumps(out))
+"""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=env, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["modules"] == []
+    assert out["numpy"] == out["onnx"]
+    assert len(out["numpy"]) == 3 and all(s in Bundle.load(tiny_bundle).states
+                                          for s in out["numpy"])
+
+
+def test_the_blocker_does_block_torch():
+    """The no-torch test above means something only if its blocker really stops torch."""
+    proc = subprocess.run([sys.executable, "-c", NO_TORCH + "import torch"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode != 0 and "blocked: torch" in proc.stderr
+
+
+def test_onnx_weight_reader_matches_the_onnx_package(tiny_bundle):
+    import onnx
+    from onnx import numpy_helper
+
+    from clare.runtime.onnx_weights import initializers
+
+    manifest = json.loads((tiny_bundle / "manifest.json").read_text())
+    for name in manifest["graphs"].values():
+        data = (tiny_bundle / name).read_bytes()
+        ref = {t.name: numpy_helper.to_array(t) for t in onnx.load_from_string(data).graph
+               .initializer}
+        mine = initializers(data)
+        assert mine.keys() == ref.keys()
+        for k, v in ref.items():
+            assert mine[k].dtype == v.dtype and np.array_equal(mine[k], v), k
+
+
+@pytest.mark.parametrize("engine", ["numpy", "onnx"])
+def test_batched_step_equals_robots_stepped_one_by_one(tiny_bundle, engine):
+    rng = np.random.default_rng(1)
+    b = Bundle.load(tiny_bundle, engine=engine)
+    tasks = ["flag_return", "flag_defend", "flag_defend"]
+    inits = [None, "defend_tight", "Explore the environment to find the flag."]
+    words = rng.random((3, 12, len(b.events))) < 0.5
+    b.reset(task=tasks, init=inits, batch=3)
+    batched = [b.step(words[:, t]) for t in range(12)]
+    for r in range(3):
+        one = Bundle.load(tiny_bundle, engine=engine)
+        one.reset(task=tasks[r], init=inits[r])
+        for t in range(12):
+            s = one.step(words[r, t])
+            assert s.state == batched[t].state[r]
+            assert s.description == batched[t].description[r]
+            np.testing.assert_allclose(s.logits[0], batched[t].logits[r], atol=1e-5)
+
+
+def test_step_unpacks_to_state_description_action(tiny_bundle):
+    b = Bundle.load(tiny_bundle)
+    first = b.reset(task="flag_defend")
+    state, description, action = b.step({"found_flag"})
+    assert first.state in b.states and state in b.states and action is None
+    task = b.automata[b.tasks.index("flag_defend")]
+    assert description == next(s["description"] for s in task["states"] if s["name"] == state)
+
+
+def test_a_state_name_as_init_starts_from_its_description(tiny_bundle):
+    b = Bundle.load(tiny_bundle)
+    by_name = b.reset(task="flag_defend", init="defend_tight")
+    desc = next(s["description"] for s in b.automata[1]["states"] if s["name"] == "defend_tight")
+    by_text = b.reset(task="flag_defend", init=desc)
+    np.testing.assert_array_equal(by_name.logits, by_text.logits)
+
+
+def test_an_uncached_instruction_needs_an_encoder(tiny_bundle):
+    b = Bundle.load(tiny_bundle)
+    with pytest.raises(BundleError, match="no encoder"):
+        b.reset("Go and sing to the flag.")
+
+    class Encoder:
+        calls: list = []
+
+        def encode(self, texts):
+            self.calls.append(list(texts))
+            return np.ones((len(texts), b.engine_dim), np.float32) / np.sqrt(b.engine_dim)
+
+    enc = Encoder()
+    b = Bundle.load(tiny_bundle, encoder=enc)
+    assert b.reset("Go and sing to the flag.").state in b.states
+    assert enc.calls == [["Go and sing to the flag."]]
+    b.reset(task="flag_return")  # cached: the encoder is not called again
+    assert len(enc.calls) == 1
+
+
+def test_bad_calls_are_clear_errors(tiny_bundle):
+    b = Bundle.load(tiny_bundle)
+    with pytest.raises(BundleError, match="reset"):
+        b.step(set())
+    with pytest.raises(BundleError, match="no task 'nope'"):
+        b.reset(task="nope")
+    with pytest.raises(BundleError, match="one of them"):
+        b.reset()
+    b.reset(task="flag_return")
+    with pytest.raises(BundleError, match="unknown event 'dance'"):
+        b.step({"dance"})
+    with pytest.raises(BundleError, match="shape"):
+        b.step(np.zeros((2, len(b.events)), bool))
+    with pytest.raises(BundleError, match="not an exported bundle"):
+        Bundle.load(tiny_bundle.parent / "nowhere")
+
+
+def test_robot_loop_example_publishes_one_message_per_tick(tiny_bundle):
+    script = ROOT / "examples" / "robot" / "robot_loop.py"
+    proc = subprocess.run(
+        [sys.executable, str(script), str(tiny_bundle), "--task", "flag_defend"],
+        input="found_flag\n\nspotted_enemy\ndance\n", capture_output=True, text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    lines = [json.loads(x) for x in proc.stdout.splitlines()]
+    b = Bundle.load(tiny_bundle)
+    b.reset(task="flag_defend")
+    expected = [b.step(e).state for e in ({"found_flag"}, set(), {"spotted_enemy"})]
+    assert [x["state"] for x in lines] == expected
+    assert all(x["action"] is None and x["description"] for x in lines)
+    assert "unknown event 'dance'" in proc.stderr
