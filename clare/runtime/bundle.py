@@ -35,16 +35,16 @@ Texts = str | Sequence[str | None] | None
 
 @dataclass(frozen=True)
 class Step:
-    """Decoded outputs of one step: for one robot a name and a description, for a batch tuples
-    of them. Unpacks as ``state, description, action``."""
+    """Decoded outputs of one step: for one robot a name and a description, for a batch arrays
+    of them (numpy, dtype object). Unpacks as ``state, description, action``."""
 
-    state: str | tuple[str, ...]
-    description: str | tuple[str, ...]
+    state: str | np.ndarray
+    description: str | np.ndarray
     action: Any
     #: state indices into ``Bundle.states`` (an int, or an int array for a batch)
     index: Any
     #: the decoded task's name (one robot) or names (batch)
-    task: str | tuple[str, ...]
+    task: str | np.ndarray
     #: the decoder's logits ``[B, L]`` over ``Bundle.labels``
     logits: np.ndarray = field(repr=False)
 
@@ -78,6 +78,9 @@ class Bundle:
         for j, a in enumerate(self.automata):
             for s in a["states"]:
                 self._desc[j][self.states.index(s["name"])] = s["description"]
+        self._state_names = np.asarray(self.states, dtype=object)
+        self._task_names = np.asarray(self.tasks, dtype=object)
+        self._desc_table = np.asarray(self._desc, dtype=object).reshape(len(self.tasks), -1)
         self._h: np.ndarray | None = None
         self._ctx: np.ndarray | None = None
         self._task: np.ndarray | None = None
@@ -214,7 +217,5 @@ class Bundle:
                         self.tasks[int(logits[0, :nt].argmax())], logits)
         s = logits[:, nt:].argmax(-1)
         t = logits[:, :nt].argmax(-1)
-        return Step(tuple(self.states[i] for i in s),
-                    tuple(self._desc[j][i] for j, i in zip(self._task.tolist(), s.tolist(),
-                                                           strict=True)),
-                    None, s, tuple(self.tasks[i] for i in t), logits)
+        return Step(self._state_names[s], self._desc_table[self._task, s], None, s,
+                    self._task_names[t], logits)

@@ -1,0 +1,181 @@
+"""Benchmark: the exported bundle (clare.runtime, numpy and onnxruntime engines) beside the torch
+tracker it came from, in one run: one robot's step latency, batched robot-steps/s, bundle size
+and load time, and the runtime's import time in a fresh process without torch.
+
+    .venv/bin/clare export runs/ctf-model -o runs/ctf-bundle
+    .venv/bin/python benchmarks/export_runtime.py runs/ctf-model runs/ctf-bundle [--rounds 15]
+
+Latency: per round, each system takes ``--steps`` single-robot steps on the same random event
+vectors (events -> decoded state name); rounds alternate the systems so that the load of a shared
+machine falls on all of them alike; the figure is the median over every timed step. "torch" is
+``Tracker.step`` (what a robot called before this bundle), "torch net" the bare
+``TrackerNet.step`` + ``decode`` (the floor of eager torch). Throughput: robot-steps/s of a batch
+stepped ``--batch-steps`` times, median over rounds. Torch runs on one thread (clare.threads),
+onnxruntime on one intra-op thread.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _median_us(times: list[float]) -> float:
+    return statistics.median(times) * 1e6
+
+
+def latency(model: Path, bundle_dir: Path, steps: int, rounds: int, seed: int) -> dict:
+    import torch
+
+    from clare.distill.tracker import Tracker
+    from clare.runtime import Bundle
+    from clare.threads import torch_threads
+
+    tracker = Tracker.load(model)
+    task = tracker.automata()[0].task
+    bundles = {e: Bundle.load(bundle_dir, engine=e) for e in ("numpy", "onnx")}
+    rng = np.random.default_rng(seed)
+    words = rng.random((rounds, steps, len(tracker.events))) < 0.3
+    times: dict[str, list[float]] = {k: [] for k in ("torch", "torch net", "numpy", "onnx")}
+    net = tracker.net
+    with torch_threads(1), torch.no_grad():
+        ctx = tracker.context(task)
+        for r in range(rounds):
+            for name in times:
+                word = words[r]
+                out = times[name]
+                if name == "torch":
+                    tracker.reset(task)
+                    for v in word:
+                        t0 = time.perf_counter()
+                        state, _, _ = tracker.step(v[None])
+                        tracker.states[int(state[0])]
+                        out.append(time.perf_counter() - t0)
+                elif name == "torch net":
+                    h = tracker.start(ctx)
+                    ev = torch.as_tensor(word, dtype=torch.float32)
+                    for i in range(len(word)):
+                        t0 = time.perf_counter()
+                        h = net.step(h, ev[i : i + 1], ctx)
+                        tracker.states[int(net.decode(h)[0, len(tracker.tasks):].argmax())]
+                        out.append(time.perf_counter() - t0)
+                else:
+                    b = bundles[name]
+                    b.reset(task)
+                    for v in word:
+                        t0 = time.perf_counter()
+                        _ = b.step(v).state
+                        out.append(time.perf_counter() - t0)
+    return {k: _median_us(v) for k, v in times.items()}
+
+
+def throughput(model: Path, bundle_dir: Path, batches: list[int], steps: int,
+               rounds: int) -> dict[int, dict[str, float]]:
+    import torch
+
+    from clare.distill.tracker import Tracker
+    from clare.runtime import Bundle
+    from clare.threads import torch_threads
+
+    tracker = Tracker.load(model)
+    task = tracker.automata()[0].task
+    bundles = {e: Bundle.load(bundle_dir, engine=e) for e in ("numpy", "onnx")}
+    rng = np.random.default_rng(0)
+    out: dict[int, dict[str, float]] = {}
+    for b in batches:
+        ev = rng.random((steps, b, len(tracker.events))) < 0.3
+        rates: dict[str, list[float]] = {"torch": [], "numpy": [], "onnx": []}
+        with torch_threads(1), torch.no_grad():
+            for _ in range(rounds):
+                for name in rates:
+                    if name == "torch":
+                        tracker.reset(task, batch=b)
+                        t0 = time.perf_counter()
+                        for i in range(steps):
+                            tracker.step(ev[i])
+                    else:
+                        bundles[name].reset(task, batch=b)
+                        t0 = time.perf_counter()
+                        for i in range(steps):
+                            bundles[name].step(ev[i])
+                    rates[name].append(b * steps / (time.perf_counter() - t0))
+        out[b] = {k: statistics.median(v) for k, v in rates.items()}
+    return out
+
+
+def loading(model: Path, bundle_dir: Path, rounds: int) -> dict[str, float]:
+    from clare.distill.tracker import Tracker
+    from clare.runtime import Bundle
+
+    times: dict[str, list[float]] = {"torch Tracker.load": [], "Bundle.load numpy": [],
+                                     "Bundle.load onnx": []}
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        Tracker.load(model)
+        times["torch Tracker.load"].append(time.perf_counter() - t0)
+        for e in ("numpy", "onnx"):
+            t0 = time.perf_counter()
+            Bundle.load(bundle_dir, engine=e)
+            times[f"Bundle.load {e}"].append(time.perf_counter() - t0)
+    return {k: statistics.median(v) * 1e3 for k, v in times.items()}
+
+
+def imports(rounds: int) -> dict[str, float]:
+    """Wall time of a fresh interpreter importing the runtime / the torch tracker."""
+    code = {"clare.runtime (no torch)": "import clare.runtime, sys; "
+            "assert 'torch' not in sys.modules",
+            "clare.distill.tracker (torch)": "import clare.distill.tracker"}
+    out = {}
+    for name, c in code.items():
+        ts = []
+        for _ in range(rounds):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-c", c], check=True)
+            ts.append(time.perf_counter() - t0)
+        out[name] = statistics.median(ts) * 1e3
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("model", type=Path)
+    p.add_argument("bundle", type=Path)
+    p.add_argument("--steps", type=int, default=500, help="single-robot steps per round")
+    p.add_argument("--rounds", type=int, default=15)
+    p.add_argument("--batches", default="1,16,256,4096")
+    p.add_argument("--batch-steps", type=int, default=20)
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args()
+
+    lat = latency(args.model, args.bundle, args.steps, args.rounds, args.seed)
+    print(f"one robot, one step (events -> state name), median of "
+          f"{args.steps * args.rounds} steps per system:")
+    for k, v in lat.items():
+        print(f"  {k:<10} {v:8.1f} us   torch / this = {lat['torch'] / v:5.2f}x")
+    print("\nbatched robot-steps/s (median of rounds):")
+    print(f"  {'batch':>6} {'torch':>12} {'numpy':>12} {'onnx':>12} {'onnx/torch':>11} "
+          f"{'numpy/torch':>12}")
+    for b, r in throughput(args.model, args.bundle, [int(x) for x in args.batches.split(",")],
+                           args.batch_steps, max(3, args.rounds // 3)).items():
+        print(f"  {b:>6} {r['torch']:>12.0f} {r['numpy']:>12.0f} {r['onnx']:>12.0f} "
+              f"{r['onnx'] / r['torch']:>10.2f}x {r['numpy'] / r['torch']:>11.2f}x")
+    size = sum(f.stat().st_size for f in args.bundle.iterdir() if f.is_file())
+    model_size = sum(f.stat().st_size for f in args.model.iterdir() if f.is_file())
+    print(f"\nbundle size {size / 1e6:.2f} MB ({args.bundle}); model directory's top-level "
+          f"files {model_size / 1e6:.2f} MB")
+    print("load time, median ms:")
+    for k, v in loading(args.model, args.bundle, max(5, args.rounds // 2)).items():
+        print(f"  {k:<22} {v:8.1f} ms")
+    print("fresh-process import, median ms:")
+    for k, v in imports(5).items():
+        print(f"  {k:<30} {v:8.0f} ms")
+
+
+if __name__ == "__main__":
+    main()
