@@ -9,7 +9,8 @@ Latency: per round, each system takes ``--steps`` single-robot steps on the same
 vectors (events -> decoded state name); rounds alternate the systems so that the load of a shared
 machine falls on all of them alike; the figure is the median over every timed step. "torch" is
 ``Tracker.step`` (what a robot called before this bundle), "torch net" the bare
-``TrackerNet.step`` + ``decode`` (the floor of eager torch). Throughput: robot-steps/s of a batch
+``TrackerNet.step`` + ``decode`` (the floor of eager torch), "numpy x2" the numpy engine with
+two BLAS threads (every other system runs on one). Throughput: robot-steps/s of a batch
 stepped ``--batch-steps`` times, median over rounds. Torch runs on one thread (clare.threads),
 onnxruntime on one intra-op thread.
 """
@@ -17,6 +18,7 @@ onnxruntime on one intra-op thread.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -39,10 +41,12 @@ def latency(model: Path, bundle_dir: Path, steps: int, rounds: int, seed: int) -
 
     tracker = Tracker.load(model)
     task = tracker.automata()[0].task
-    bundles = {e: Bundle.load(bundle_dir, engine=e) for e in ("numpy", "onnx")}
+    bundles = {"numpy": Bundle.load(bundle_dir, engine="numpy"),
+               "onnx": Bundle.load(bundle_dir, engine="onnx"),
+               "numpy x2": Bundle.load(bundle_dir, engine="numpy", threads=2)}
     rng = np.random.default_rng(seed)
     words = rng.random((rounds, steps, len(tracker.events))) < 0.3
-    times: dict[str, list[float]] = {k: [] for k in ("torch", "torch net", "numpy", "onnx")}
+    times: dict[str, list[float]] = {k: [] for k in ("torch", "torch net", *bundles)}
     net = tracker.net
     with torch_threads(1), torch.no_grad():
         ctx = tracker.context(task)
@@ -158,6 +162,8 @@ def main() -> None:
           f"{args.steps * args.rounds} steps per system:")
     for k, v in lat.items():
         print(f"  {k:<10} {v:8.1f} us   torch / this = {lat['torch'] / v:5.2f}x")
+    print(f"  (load average at the end: {' '.join(f'{x:.1f}' for x in os.getloadavg())}, "
+          f"{os.cpu_count()} CPUs)")
     print("\nbatched robot-steps/s (median of rounds):")
     print(f"  {'batch':>6} {'torch':>12} {'numpy':>12} {'onnx':>12} {'onnx/torch':>11} "
           f"{'numpy/torch':>12}")

@@ -11,6 +11,8 @@ differences of the logits and of the hidden state are reported beside it (logits
   repeats the last vector with probability 0.3, as sensors dwell, else a fresh one with every
   event a fair coin), each walk on a task chosen in turn, half of them started from the
   description of a random state (h0 = E(sentence)), half from h0 = 0;
+- ``random, one robot``: ``one_robot_walks`` such walks stepped one robot at a time (batch 1
+  takes its own path in the numpy engine);
 - ``exhaustive``: for every automaton and every start (the initial state, and each state's
   description), every word up to ``depth`` over its alphabet classes (each class stepped with its
   representative vector), breadth-first over the prefix tree: every node is compared, as in
@@ -33,6 +35,7 @@ class ParityConfig:
     depth: int = 6
     seed: int = 0
     tolerance: float = 1e-5
+    one_robot_walks: int = 20
 
 
 @dataclass(frozen=True)
@@ -159,6 +162,40 @@ def random_words(net: Any, engine: Any, manifest: dict[str, Any],
                         round(time.perf_counter() - t0, 3))
 
 
+def one_robot(net: Any, engine: Any, manifest: dict[str, Any],
+              config: ParityConfig) -> ParityResult:
+    """The random walks' first ``walks`` rows, stepped one robot at a time (the engines have
+    a separate path for a batch of one)."""
+    walks = max(1, min(config.one_robot_walks, config.steps // config.length))
+    rng = np.random.default_rng(config.seed + 1)
+    ref = _Torch(net)
+    emb = manifest["embeddings"]
+    automata = manifest["automata"]
+    n = len(manifest["events"])
+    t0 = time.perf_counter()
+    cmp = _Compare(len(manifest["tasks"]), manifest.get("loss", "bce"))
+    for r in range(walks):
+        a_info = automata[r % len(automata)]
+        y = np.asarray(emb[a_info["task"]], np.float32)[None]
+        h0 = np.zeros_like(y)
+        if r % 2:
+            states = a_info["states"]
+            h0[0] = np.asarray(emb[states[rng.integers(len(states))]["description"]], np.float32)
+        ca, cb = ref.context(y), engine.context(y)
+        a, b = ref.start(h0, ca), engine.start(h0, cb)
+        cmp.add(a, b)
+        ev = rng.random((1, n)) < 0.5
+        for _ in range(config.length):
+            if rng.random() >= 0.3:
+                ev = rng.random((1, n)) < 0.5
+            x = ev.astype(np.float32)
+            a, b = ref.step(a[0], x, ca), engine.step(b[0], x, cb)
+            cmp.add(a, b)
+    return ParityResult(engine.name, "random, one robot", walks, cmp.steps, cmp.mismatches,
+                        cmp.outputs, cmp.logits, cmp.hidden, config.tolerance,
+                        round(time.perf_counter() - t0, 3))
+
+
 def exhaustive_words(net: Any, engine: Any, manifest: dict[str, Any], automata: list[Any],
                      config: ParityConfig) -> ParityResult:
     """``automata``: the family's ``clare.automata.Automaton`` objects (for the classes)."""
@@ -202,6 +239,7 @@ def check(net: Any, engines: list[Any], manifest: dict[str, Any], automata: list
     for engine in engines:
         if config.steps:
             out.append(random_words(net, engine, manifest, config))
+            out.append(one_robot(net, engine, manifest, config))
         if config.depth:
             out.append(exhaustive_words(net, engine, manifest, automata, config))
     return out
