@@ -11,8 +11,9 @@ machine falls on all of them alike; the figure is the median over every timed st
 ``Tracker.step`` (what a robot called before this bundle), "torch net" the bare
 ``TrackerNet.step`` + ``decode`` (the floor of eager torch), "numpy x2" the numpy engine with
 two BLAS threads (every other system runs on one). Throughput: robot-steps/s of a batch
-stepped ``--batch-steps`` times, median over rounds. Torch runs on one thread (clare.threads),
-onnxruntime on one intra-op thread.
+stepped ``--batch-steps`` times per round: batch / the median time of one batched step (a
+median per step, because on a loaded machine a window of many steps is rarely left alone).
+Torch runs on one thread (clare.threads), onnxruntime on one intra-op thread.
 """
 
 from __future__ import annotations
@@ -94,22 +95,17 @@ def throughput(model: Path, bundle_dir: Path, batches: list[int], steps: int,
     out: dict[int, dict[str, float]] = {}
     for b in batches:
         ev = rng.random((steps, b, len(tracker.events))) < 0.3
-        rates: dict[str, list[float]] = {"torch": [], "numpy": [], "onnx": []}
+        times: dict[str, list[float]] = {"torch": [], "numpy": [], "onnx": []}
         with torch_threads(1), torch.no_grad():
             for _ in range(rounds):
-                for name in rates:
-                    if name == "torch":
-                        tracker.reset(task, batch=b)
+                for name in times:
+                    system = tracker if name == "torch" else bundles[name]
+                    system.reset(task, batch=b)
+                    for i in range(steps):
                         t0 = time.perf_counter()
-                        for i in range(steps):
-                            tracker.step(ev[i])
-                    else:
-                        bundles[name].reset(task, batch=b)
-                        t0 = time.perf_counter()
-                        for i in range(steps):
-                            bundles[name].step(ev[i])
-                    rates[name].append(b * steps / (time.perf_counter() - t0))
-        out[b] = {k: statistics.median(v) for k, v in rates.items()}
+                        system.step(ev[i])
+                        times[name].append(time.perf_counter() - t0)
+        out[b] = {k: b / statistics.median(v) for k, v in times.items()}
     return out
 
 
@@ -164,7 +160,7 @@ def main() -> None:
         print(f"  {k:<10} {v:8.1f} us   torch / this = {lat['torch'] / v:5.2f}x")
     print(f"  (load average at the end: {' '.join(f'{x:.1f}' for x in os.getloadavg())}, "
           f"{os.cpu_count()} CPUs)")
-    print("\nbatched robot-steps/s (median of rounds):")
+    print("\nbatched robot-steps/s (batch / median step time):")
     print(f"  {'batch':>6} {'torch':>12} {'numpy':>12} {'onnx':>12} {'onnx/torch':>11} "
           f"{'numpy/torch':>12}")
     for b, r in throughput(args.model, args.bundle, [int(x) for x in args.batches.split(",")],
