@@ -160,3 +160,18 @@ def test_robot_loop_example_publishes_one_message_per_tick(tiny_bundle):
     assert [x["state"] for x in lines] == expected
     assert all(x["action"] is None and x["description"] for x in lines)
     assert "unknown event 'dance'" in proc.stderr
+
+
+def test_blas_threads_sets_and_restores_the_thread_local_count():
+    """The numpy engine pins OpenBLAS's pool (~13 ms a step when torch shared the process)."""
+    from clare.runtime import blas
+
+    fn = blas._set_local()
+    if fn is None:
+        pytest.skip("numpy's BLAS here is not OpenBLAS >= 0.3.27")
+    before = fn(2)
+    fn(before)
+    with blas.blas_threads(1):
+        inside = fn(1)
+    assert inside == 1
+    assert fn(before) == before
