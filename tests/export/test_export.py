@@ -167,3 +167,21 @@ def test_verify_bundle_reaches_the_verdicts_of_verify_model(tiny_model, tiny_bun
         ref = next(c for c in m["certificates"] if c["automaton"] == doc["automaton"])
         assert [(c["method"], c["passed"], c["counterexample"]) for c in doc["checks"]] == \
             [(c["method"], c["passed"], c["counterexample"]) for c in ref["checks"]]
+
+
+def test_bundle_sul_reports_a_confused_task_as_its_own_label(tiny_bundle):
+    """As TrackerSUL: where the task head names another task, the output is '<task NAME>',
+    so a tracker that confuses tasks disagrees with the spec even where state names coincide."""
+    from clare.verify.bundle import BundleSUL, automata
+
+    bundle = Bundle.load(tiny_bundle)
+    spec = automata(bundle)[0]
+    sul = BundleSUL(bundle, spec)
+    nt, ns = len(bundle.tasks), len(bundle.states)
+    logits = np.zeros((2, nt + ns), np.float32)
+    logits[:, nt] = 5.0  # both decode the first state
+    logits[0, 0] = logits[1, 1] = 5.0  # row 0: this task; row 1: the other task
+    h = np.zeros((2, bundle.engine_dim), np.float32)
+    out = sul.output((h, logits))
+    assert sul.labels[out[0]] == bundle.states[0]
+    assert sul.labels[out[1]] == f"<task {bundle.tasks[1]}>"
