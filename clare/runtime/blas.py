@@ -1,8 +1,9 @@
 """numpy's BLAS on a fixed number of threads for a block (thread-local, restored after).
 
 OpenBLAS runs even a single robot's matrix-vector product (1408 x 385) on its thread pool; with
-torch or anything else busy in the process or on the machine, waking that pool cost ~13 ms per
-step instead of ~30 us (measured here, docs/benchmarks.md, *Export and runtime*). The numpy
+torch stepping in between (the export's one-robot parity check, on this project's loaded 2-core
+machine) the numpy engine's step took ~13 ms, against ~2 ms per torch + numpy step pair once
+pinned to one thread (docs/benchmarks.md, *Export and runtime*). The numpy
 engine therefore runs its products through :func:`blas_threads`, which uses OpenBLAS's
 ``openblas_set_num_threads_local`` (OpenBLAS >= 0.3.27; it returns the previous count) from the
 library numpy loaded. Where that function is not found (another BLAS) it does nothing.
