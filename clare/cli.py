@@ -32,6 +32,7 @@ COMMANDS: dict[str, str] = {
     "pipeline": "pipeline",
     "simulate": "simulate",
     "examples": "examples",
+    "export": "export",
 }
 
 #: one-line help, kept here so ``clare --help`` imports no command module.
@@ -49,6 +50,7 @@ SUMMARIES: dict[str, str] = {
     "pipeline": "check, compile, distil and verify, and write a report",
     "simulate": "run a multi-robot scenario with automata in the loop",
     "examples": "copy the bundled example tasks, environments and transcripts into a directory",
+    "export": "export a distilled model as an ONNX bundle that runs without torch",
 }
 
 
