@@ -63,6 +63,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="give the start step recurrent weights of its own, apart from the "
                         "event dynamics; --no-start-cell shares W_h as in the thesis "
                         f"(default {t.start_cell})")
+    parser.add_argument("--reject-weight", type=float, default=t.reject_weight, metavar="W",
+                        help="weight of the refusal loss on the engine's off-topic and "
+                        "ambiguous sentences (with --sentences; default "
+                        f"{t.reject_weight})")
     parser.add_argument("--decoder-hidden", type=int, default=t.decoder_hidden, metavar="N")
     parser.add_argument("--eval-every", type=int, default=t.eval_every, metavar="N")
     parser.add_argument("--patience", type=int, default=t.patience, metavar="N")
@@ -81,6 +85,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "(default: <tasks>/../paraphrases)")
     parser.add_argument("--no-paraphrases", action="store_true",
                         help="use only the sentences in the task files")
+    parser.add_argument("--sentences", type=int, default=0, metavar="N",
+                        help="train on N sentences per task and per sub-task from the offline "
+                        "sentence engine (clare sentences) instead of the paraphrase files; "
+                        "its held-out split (by lexicon and template) becomes the held-out "
+                        "sentences (default 0: off)")
+    parser.add_argument("--sentences-heldout", type=int, default=40, metavar="N",
+                        help="held-out engine sentences per label for validation (default 40)")
+    parser.add_argument("--sentences-from", action="append", default=[], metavar="FILE",
+                        help="JSONL written by clare sentences (repeatable): its train records "
+                        "are trained on, its heldout records held out; with --sentences, added "
+                        "to the engine's")
     parser.add_argument("--cache-dir", metavar="DIR", default=None,
                         help="embedding cache (default $CLARE_CACHE_DIR or ~/.cache/clare)")
     parser.add_argument("--refine-rounds", type=int, default=4, metavar="N",
@@ -106,7 +121,7 @@ def _configs(args: argparse.Namespace):  # noqa: ANN202
         grounding=args.grounding, decoder_hidden=args.decoder_hidden, loss=args.loss,
         threads=args.threads, embed_noise=args.embed_noise, sentence_mix=args.sentence_mix,
         weight_decay=args.weight_decay, init_weight=args.init_weight,
-        decay=args.decay, start_cell=args.start_cell,
+        decay=args.decay, start_cell=args.start_cell, reject_weight=args.reject_weight,
     )
     from clare.distill.refine import RefineConfig
 
@@ -139,11 +154,26 @@ def run(args: argparse.Namespace) -> int:
         data, train, refine = _configs(args)
     except Exception as err:  # a DistillError from a config check is bad usage here
         raise UsageError(str(err)) from None
+    if args.sentences < 0 or args.sentences_heldout < 0:
+        raise UsageError("--sentences and --sentences-heldout cannot be negative")
     automata = [load_task(f) for f in args.tasks]
-    sets = []
-    for f, a in zip(args.tasks, automata, strict=True):
-        path = None if args.no_paraphrases else find_file(f, args.paraphrases)
-        sets.append(load_paraphrases(a, path))
+    sets, rejects = [], []
+    if args.sentences or args.sentences_from:
+        from clare.distill import sentences as engine
+        from clare.distill.paraphrases import from_sentences
+
+        records = engine.generate_family(automata, args.sentences, args.sentences_heldout,
+                                         seed=args.seed) if args.sentences else []
+        for f in args.sentences_from:
+            records += engine.load_jsonl(f)
+        sets = [from_sentences(a, records, keep_own=False) for a in automata]
+        rejects = [(r.text, () if r.task == engine.NONE else tuple(r.task.split("|")))
+                   for r in records if r.split == "train"
+                   and (r.task == engine.NONE or "|" in r.task)]
+    else:
+        for f, a in zip(args.tasks, automata, strict=True):
+            path = None if args.no_paraphrases else find_file(f, args.paraphrases)
+            sets.append(load_paraphrases(a, path))
 
     from clare.distill.runner import distill
 
@@ -159,7 +189,7 @@ def run(args: argparse.Namespace) -> int:
         automata, args.output, encoder=args.encoder, data=data, train=train, paraphrases=sets,
         sources=[str(f) for f in args.tasks], restart=args.restart, refine=refine,
         progress=False if args.quiet else None, cache_dir=args.cache_dir, log=log,
-        on_eval=on_eval,
+        on_eval=on_eval, rejects=rejects,
     )
     m = result.metrics
     if args.json:

@@ -6,8 +6,13 @@ description). The initial step (after h0 = 0, or h0 = E(--init)) comes first. Th
 ``clare trace`` spelling: steps separated by ``;``, events by ``,``, ``-`` (or nothing) for a step
 with none; a word starting with ``-`` is passed as ``--word=-;spotted_enemy``.
 
-``--json`` prints ``{"task": name, "steps": [{"state": name, "task": name, "events": [...],
-"outputs": {label: probability}}]}`` (``task``: the task decoded at the initial step).
+The decoded task and start state are printed with their probabilities; below ``--threshold``
+(default 0.6) the command refuses (exit 1) and names the two best candidates; ``--snap`` starts
+from the decoded state's canonical hidden state (what ``clare verify`` checked).
+
+``--json`` prints ``{"task": name, "start": {...}, "steps": [{"state": name, "task": name,
+"events": [...], "outputs": {label: probability}}]}`` (``task``: the task decoded at the
+initial step; ``start``: the decoded task and state with their probabilities).
 """
 
 from __future__ import annotations
@@ -29,15 +34,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--word", required=True,
                         help='events per step, e.g. "found_flag,on_base;on_base" (a word that '
                         'starts with "-" needs --word=-;...)')
+    parser.add_argument("--threshold", type=float, default=None, metavar="P",
+                        help="refuse (exit 1) when the decoded task or start state has a "
+                        "confidence below P, naming the two best candidates (default 0.6; "
+                        "0 never refuses)")
+    parser.add_argument("--snap", action="store_true",
+                        help="start from the decoded task's and state's canonical hidden state "
+                        "(the start clare verify checks) instead of the sentence's own")
     parser.add_argument("--json", action="store_true", help="print JSON (see the module doc)")
     parser.add_argument("--cache-dir", metavar="DIR", default=None, help="embedding cache")
 
 
-def rollout(tracker, task: str, init: str | None, word: list) -> dict:  # noqa: ANN001
+def rollout(tracker, task: str, init: str | None, word: list,  # noqa: ANN001
+            threshold: float | None = None, snap: bool = False) -> dict:
     """The rollout as the JSON document (module docstring)."""
     vectors = [tracker.vector(step) for step in word]
     steps = []
-    state, probs, _ = tracker.reset(task, init)
+    state, probs, _ = tracker.reset(task, init, threshold=threshold or None, snap=snap)
     outs = [(state, probs, [])]
     for step, v in zip(word, vectors, strict=True):
         state, probs, _ = tracker.step(v[None])
@@ -52,7 +65,7 @@ def rollout(tracker, task: str, init: str | None, word: list) -> dict:  # noqa: 
             "outputs": {label: round(float(x), 6) for label, x in zip(tracker.labels, p,
                                                                       strict=True)},
         })
-    return {"task": steps[0]["task"], "steps": steps}
+    return {"task": steps[0]["task"], "start": tracker.decisions[0].to_dict(), "steps": steps}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -73,13 +86,23 @@ def run(args: argparse.Namespace) -> int:
                 hint = did_you_mean(e, tracker.events) or "the events are " + ", ".join(
                     tracker.events)
                 raise UsageError(f"unknown event {e!r} in --word", hint=hint)
-    doc = rollout(tracker, args.task, args.init, word)
+    from clare.distill.tracker import THRESHOLD
+
+    if args.threshold is not None and not 0.0 <= args.threshold <= 1.0:
+        raise UsageError(f"--threshold must be in [0, 1], got {args.threshold}")
+    threshold = THRESHOLD if args.threshold is None else args.threshold
+    doc = rollout(tracker, args.task, args.init, word, threshold, args.snap)
     if args.json:
         print(json.dumps(doc, indent=1))
         return 0
     print(f"task: {args.task!r}")
     if args.init is not None:
         print(f"init: {args.init!r}")
+    d = doc["start"]
+    print(f"decoded: task {d['task']} (p={d['task_p']:.3f}; next {d['task_second'][0]} "
+          f"p={d['task_second'][1]:.3f}), start state {d['state']} (p={d['state_p']:.3f}; next "
+          f"{d['state_second'][0]} p={d['state_second'][1]:.3f})"
+          + ("; snapped to the verified start" if d["snapped"] else ""))
     print(f"events: ({', '.join(tracker.events)})")
     print(f"outputs: ({', '.join(tracker.labels)})")
     width = max(12, *(len(",".join(s["events"])) for s in doc["steps"]))

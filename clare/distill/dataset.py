@@ -135,6 +135,8 @@ class Dataset:
         config: DataConfig,
         seed: int,
         encoder_id: str,
+        rejects: np.ndarray | None = None,
+        reject_targets: np.ndarray | None = None,
     ) -> None:
         self.automata = tuple(automata)
         self.info = info
@@ -146,6 +148,11 @@ class Dataset:
         self.config = config
         self.seed = seed
         self.encoder_id = encoder_id
+        #: sentences to refuse (text indices) and their task targets [K, J]: zeros for a
+        #: sentence that means no task, 1/2 on each of two tasks it names equally
+        self.rejects = np.zeros(0, dtype=np.int64) if rejects is None else rejects
+        self.reject_targets = (np.zeros((0, len(automata)), dtype=np.float32)
+                               if reject_targets is None else reject_targets)
         index = {t: i for i, t in enumerate(texts)}
         self.task_train, self.task_heldout, self.state_train, self.state_heldout = (
             _index_tables(automata, paraphrases, index))
@@ -179,6 +186,7 @@ class Dataset:
             "config": self.config.to_dict(),
             "sizes": {name: len(s) for name, s in self.splits.items()},
             "sentences": len(self.texts),
+            "rejects": int(len(self.rejects)),
             "paraphrases": {a.name: p.counts() for a, p in
                             zip(self.automata, self.paraphrases, strict=True)},
             "coverage": [c.to_dict() for c in self.coverage],
@@ -212,8 +220,10 @@ def build(
     config: DataConfig | None = None,
     seed: int = 0,
     paraphrases: Sequence[ParaphraseSet] | None = None,
+    rejects: Sequence[tuple[str, tuple[str, ...]]] = (),
 ) -> Dataset:
-    """Draw walks, collect and embed sentences, and split (module docstring)."""
+    """Draw walks, collect and embed sentences, and split (module docstring). ``rejects``:
+    (sentence, the tasks it names equally; () for none) pairs a tracker must refuse."""
     config = config or DataConfig()
     automata = list(automata)
     info = family_info(automata)
@@ -226,11 +236,21 @@ def build(
         texts += [*p.task_train, *p.task_heldout]
         for name in p.states_train:
             texts += [*p.states_train[name], *p.states_heldout[name]]
+    texts += [t for t, _ in rejects]
     texts = list(dict.fromkeys(texts))
     embeddings = np.asarray(encoder.encode(texts), dtype=np.float32)
     if embeddings.shape != (len(texts), encoder.dim):
         raise DistillError(f"encoder {encoder.id} returned shape {embeddings.shape}")
     index = {t: i for i, t in enumerate(texts)}
+    names = [a.name or f"task{j}" for j, a in enumerate(automata)]
+    rej = np.array([index[t] for t, _ in rejects], dtype=np.int64)
+    rej_t = np.zeros((len(rejects), len(automata)), dtype=np.float32)
+    for k, (_, tasks) in enumerate(rejects):
+        unknown = [x for x in tasks if x not in names]
+        if unknown:
+            raise DistillError(f"reject sentence names unknown tasks {unknown}")
+        for x in tasks:
+            rej_t[k, names.index(x)] = 1.0 / len(tasks)
 
     root = np.random.SeedSequence(seed)
     s_train, s_val, s_init, s_text = (np.random.default_rng(s) for s in root.spawn(4))
@@ -280,7 +300,7 @@ def build(
         splits["val_init"] = Split(init_walks, np.array(tasks, dtype=np.int64), init_states,
                                    np.array(inits, dtype=np.int64))
     return Dataset(automata, info, paraphrases, texts, embeddings, splits, cov, config, seed,
-                   encoder.id)
+                   encoder.id, rej, rej_t)
 
 
 def _walks_from(

@@ -19,10 +19,12 @@ By convention the file for ``examples/tasks/flag_return.clare`` is
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from clare.automata.automaton import Automaton
+from clare.distill.sentences import Sentence
 from clare.errors import DistillError
 
 
@@ -126,3 +128,39 @@ def _check_disjoint(where: str, section: str, train: tuple[str, ...],
             f"{where} [{section}]: held-out sentences also used for training: {sorted(both)[:3]}",
             hint="a held-out sentence must not appear in the task file or the train list",
         )
+
+
+def from_sentences(a: Automaton, sentences: Sequence[Sentence], heldout: bool = True,
+                   keep_own: bool = True) -> ParaphraseSet:
+    """The paraphrase set of ``a`` from the sentence engine's records (:mod:`.sentences`):
+    ``train`` records of its task and states are trained on (after the task file's own sentences
+    when ``keep_own``, else after the canonical ones only), ``heldout`` records (when
+    ``heldout``) are the held-out lists. Records of other tasks are ignored."""
+    name = a.name or "task"
+    mine = [s for s in sentences if s.task == name]
+    states = {s.name for s in a.states}
+    unknown = sorted({s.state for s in mine if s.state is not None and s.state not in states})
+    if unknown:
+        raise DistillError(f"sentences for unknown states {unknown} of task {name!r}",
+                           hint=f"its states are {sorted(states)}")
+
+    def pick(state: str | None, split: str) -> list[str]:
+        return [s.text for s in mine if s.state == state and s.split == split]
+
+    own_task = [a.task, *a.task_paraphrases] if keep_own else [a.task]
+    task_train = _dedupe([*own_task, *pick(None, "train")]) or (name,)
+    task_held = _dedupe(pick(None, "heldout")) if heldout else ()
+    st_train: dict[str, tuple[str, ...]] = {}
+    st_held: dict[str, tuple[str, ...]] = {}
+    for s in a.states:
+        own = [s.description or s.name.replace("_", " ")]
+        if keep_own:
+            own += list(s.paraphrases)
+        st_train[s.name] = _dedupe([*own, *pick(s.name, "train")])
+        st_held[s.name] = _dedupe(pick(s.name, "heldout")) if heldout else ()
+    train_keys = {x.lower() for x in task_train}
+    task_held = tuple(x for x in task_held if x.lower() not in train_keys)
+    for k in st_held:
+        keys = {x.lower() for x in st_train[k]}
+        st_held[k] = tuple(x for x in st_held[k] if x.lower() not in keys)
+    return ParaphraseSet(task_train, task_held, st_train, st_held, "sentences")

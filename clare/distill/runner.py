@@ -55,13 +55,14 @@ def distill(
     cache_dir: str | Path | None = None,
     on_eval: Callable[[dict], None] | None = None,
     log: Callable[[str], None] | None = None,
+    rejects: Sequence[tuple[str, tuple[str, ...]]] = (),
 ) -> DistillResult:
     """Distil ``automata`` (one family) into a tracker saved in ``out_dir``.
 
     With ``refine`` (rounds > 0), the first fit stops after 2 perfect evaluations (not
     ``train.patience``) or at 75% of ``train.budget``, and
     counterexample-guided refinement (:mod:`.refine`) the rest; its rounds are recorded in the
-    metadata under ``refine``."""
+    metadata under ``refine``. ``rejects``: sentences to refuse (:func:`.dataset.build`)."""
     out = Path(out_dir)
     train = train or TrainConfig()
     data = data or ds_mod.DataConfig()
@@ -69,7 +70,8 @@ def distill(
     enc = encoder if isinstance(encoder, Encoder) else get_encoder(encoder, cache_dir=cache_dir)
     t0 = time.perf_counter()
     with torch_threads(train.threads):
-        dataset = ds_mod.build(automata, enc, data, seed=train.seed, paraphrases=paraphrases)
+        dataset = ds_mod.build(automata, enc, data, seed=train.seed, paraphrases=paraphrases,
+                               rejects=rejects)
     t_data = time.perf_counter() - t0
     sizes = {k: len(v) for k, v in dataset.splits.items()}
     say(f"dataset: {sizes} walks, {len(dataset.texts)} sentences ({enc.id}, d={enc.dim}) "

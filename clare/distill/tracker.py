@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +45,58 @@ from clare.distill.model import ModelConfig, TrackerNet
 from clare.errors import DistillError
 
 TextOrTexts = str | Sequence[str | None] | np.ndarray | torch.Tensor | None
+
+
+#: Default confidence below which ``clare rollout`` refuses a start (``Tracker.reset(threshold)``)
+THRESHOLD = 0.6
+
+
+class StartRefused(DistillError):
+    """A task or start-state sentence decodes to no task, or to two about equally: nothing runs.
+    ``decision`` is the :class:`StartDecision` of the first robot refused."""
+
+    def __init__(self, message: str, decision: StartDecision, *, hint: str | None = None) -> None:
+        super().__init__(message, hint=hint)
+        self.decision = decision
+
+
+@dataclass(frozen=True)
+class StartDecision:
+    """What the start step decoded for one robot: the task and the start state with their
+    probabilities, and the runners-up (the output of thesis 4.5's NL initialisation).
+
+    ``*_p`` is the output's probability (a sigmoid for the BCE loss, a softmax for CE);
+    ``*_share`` its share of its block (p / sum p), which is 1/2 when two candidates are equally
+    likely; the confidence is the smaller of the two."""
+
+    task: str
+    task_p: float
+    task_share: float
+    task_second: str
+    task_second_p: float
+    state: str
+    state_p: float
+    state_share: float
+    state_second: str
+    state_second_p: float
+    snapped: bool = False
+
+    @property
+    def task_confidence(self) -> float:
+        return min(self.task_p, self.task_share)
+
+    @property
+    def state_confidence(self) -> float:
+        return min(self.state_p, self.state_share)
+
+    def to_dict(self) -> dict[str, object]:
+        return {"task": self.task, "task_p": round(self.task_p, 6),
+                "task_confidence": round(self.task_confidence, 6),
+                "task_second": [self.task_second, round(self.task_second_p, 6)],
+                "state": self.state, "state_p": round(self.state_p, 6),
+                "state_confidence": round(self.state_confidence, 6),
+                "state_second": [self.state_second, round(self.state_second_p, 6)],
+                "snapped": self.snapped}
 
 
 @dataclass(frozen=True)
@@ -75,6 +127,8 @@ class Tracker:
         self._h: torch.Tensor | None = None
         self._ctx: torch.Tensor | None = None
         self._embed_cache: dict[str, torch.Tensor] = {}
+        #: what the last ``reset`` decoded, one per robot
+        self.decisions: list[StartDecision] = []
         #: rows per chunk of a large batched step (see ``advance``)
         self.chunk = 128
 
@@ -243,13 +297,109 @@ class Tracker:
         return np.array([e in names for e in self.events], dtype=bool)
 
     def reset(self, task_text: TextOrTexts, init_text: TextOrTexts = None,
-              batch: int = 1) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
-        """Start B robots on a task (optionally in the sub-task ``init_text`` names)."""
-        self._ctx = self.context(task_text)
-        self._h = self.start(self._ctx, init_text, batch)
-        if self._ctx.shape[0] == 1 and self._h.shape[0] > 1:
-            self._ctx = self._ctx.expand(self._h.shape[0], -1).contiguous()
+              batch: int = 1, *, threshold: float | None = None,
+              snap: bool = False) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
+        """Start B robots on a task (optionally in the sub-task ``init_text`` names).
+
+        What the start step decoded is in :attr:`decisions` (one :class:`StartDecision` per
+        robot). With ``threshold``, a robot whose task or start-state confidence is below it,
+        or whose decoded state is not a state of its decoded task, raises
+        :class:`StartRefused` naming the two best candidates, and nothing is started. With
+        ``snap``, each robot's task context and hidden state are replaced by the decoded task's
+        canonical ones: the context of its ``TASK`` sentence and the start step from h0 = 0
+        (the initial state) or from E(the decoded state's description), exactly the starts
+        ``clare verify`` checks."""
+        ctx = self.context(task_text)
+        h = self.start(ctx, init_text, batch)
+        if ctx.shape[0] == 1 and h.shape[0] > 1:
+            ctx = ctx.expand(h.shape[0], -1).contiguous()
+        decisions = self.decide(h)
+        if threshold is not None:
+            for d in decisions:
+                self._check(d, threshold)
+        if snap:
+            ctx, h = self._snap(decisions)
+            decisions = [replace(d, snapped=True) for d in decisions]
+        self._ctx, self._h = ctx, h
+        self.decisions = decisions
         return self._result()
+
+    def decide(self, h: torch.Tensor) -> list[StartDecision]:
+        """The :class:`StartDecision` of every row of ``h`` (hidden states after a start)."""
+        probs = self.outputs(h).probs
+        nt = len(self.tasks)
+        out = []
+        cache: dict[bytes, StartDecision] = {}
+        for row in probs:
+            key = row.numpy().tobytes()
+            if key not in cache:
+                cache[key] = self._decision(row[:nt], row[nt:])
+            out.append(cache[key])
+        return out
+
+    def _decision(self, pt: torch.Tensor, ps: torch.Tensor) -> StartDecision:
+        def top2(p: torch.Tensor, names: tuple[str, ...]) -> tuple[str, float, float, str, float]:
+            order = torch.argsort(p, descending=True)
+            i = int(order[0])
+            j = int(order[1]) if len(order) > 1 else i
+            share = float(p[i] / p.sum().clamp(min=1e-12))
+            second = (names[j], float(p[j])) if j != i else ("-", 0.0)
+            return names[i], float(p[i]), share, *second
+
+        return StartDecision(*top2(pt, self.tasks), *top2(ps, self.states))
+
+    def _check(self, d: StartDecision, threshold: float) -> None:
+        states = self._task_states(d.task)
+        if d.task_confidence < threshold:
+            raise StartRefused(
+                f"the task sentence matches no task clearly: best {d.task!r} "
+                f"(p={d.task_p:.2f}), then {d.task_second!r} (p={d.task_second_p:.2f}); "
+                f"confidence {d.task_confidence:.2f} < {threshold:.2f}", d,
+                hint="rephrase the task, or name one of the tasks: " + ", ".join(self.tasks))
+        if d.state_confidence < threshold:
+            raise StartRefused(
+                f"the start sentence matches no sub-task clearly: best {d.state!r} "
+                f"(p={d.state_p:.2f}), then {d.state_second!r} (p={d.state_second_p:.2f}); "
+                f"confidence {d.state_confidence:.2f} < {threshold:.2f}", d,
+                hint=f"rephrase it, or start from a sub-task of {d.task!r}: "
+                + ", ".join(states))
+        if d.state not in states:
+            raise StartRefused(
+                f"the start sentence decodes to {d.state!r}, which is not a sub-task of "
+                f"{d.task!r} (second best {d.state_second!r})", d,
+                hint=f"the sub-tasks of {d.task!r} are " + ", ".join(states))
+
+    def _task_states(self, task: str) -> list[str]:
+        j = self.tasks.index(task)
+        return [s["name"] for s in self.automata_info[j]["states"]] if self.automata_info \
+            else list(self.states)
+
+    def canonical(self, task: str, state: str) -> tuple[torch.Tensor, torch.Tensor]:
+        """(context [1, 3d], hidden state [1, d]) of ``task`` started in ``state`` the way
+        ``clare verify`` starts it: the task's own sentence, h0 = 0 for its initial state, else
+        h0 = E(the state's description)."""
+        j = self.tasks.index(task)
+        info = self.automata_info[j]
+        if state not in self._task_states(task):
+            raise DistillError(f"{state!r} is not a sub-task of {task!r}")
+        ctx = self.context(info["task"] or task)
+        init = None if state == info.get("initial") else self.description(j, state)
+        return ctx, self.start(ctx, init or None, 1)
+
+    def _snap(self, decisions: list[StartDecision]) -> tuple[torch.Tensor, torch.Tensor]:
+        memo: dict[tuple[str, str], tuple[torch.Tensor, torch.Tensor]] = {}
+        ctxs, hs = [], []
+        for d in decisions:
+            key = (d.task, d.state)
+            if key not in memo:
+                if d.state not in self._task_states(d.task):
+                    raise StartRefused(
+                        f"cannot snap: {d.state!r} is not a sub-task of {d.task!r}", d,
+                        hint="pass a threshold to refuse such starts, or rephrase")
+                memo[key] = self.canonical(*key)
+            ctxs.append(memo[key][0])
+            hs.append(memo[key][1])
+        return torch.cat(ctxs).contiguous(), torch.cat(hs).contiguous()
 
     def step(self, events: Any) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
         """Advance every robot by one event vector; (state indices, probabilities, h)."""

@@ -100,6 +100,7 @@ class TrainConfig:
     init_weight: float = 2.0
     decay: str = "decoder"
     start_cell: bool = True
+    reject_weight: float = 1.0
 
     def __post_init__(self) -> None:
         if self.loss not in ("bce", "ce"):
@@ -110,8 +111,8 @@ class TrainConfig:
             raise DistillError(f"grounding must be a probability, got {self.grounding}")
         if self.decay not in ("all", "decoder"):
             raise DistillError(f"decay must be 'all' or 'decoder', got {self.decay!r}")
-        if self.weight_decay < 0 or self.init_weight < 0:
-            raise DistillError("weight_decay and init_weight must be >= 0")
+        if self.weight_decay < 0 or self.init_weight < 0 or self.reject_weight < 0:
+            raise DistillError("weight_decay, init_weight and reject_weight must be >= 0")
         if not 0.0 <= self.sentence_mix <= 1.0:
             raise DistillError(f"sentence_mix must be a probability, got {self.sentence_mix}")
         if self.batch_size < 1 or self.max_steps < 0 or self.eval_every < 1:
@@ -282,6 +283,8 @@ class Trainer:
         #: every (task, local state, family state) triple, for the NL-initialisation loss
         self.init_pairs = torch.as_tensor([(j, q, fq) for j, m in enumerate(info.state_map)
                                            for q, fq in enumerate(m)], dtype=torch.long)
+        self.rejects = torch.as_tensor(dataset.rejects)
+        self.reject_targets = torch.as_tensor(dataset.reject_targets)
         self.set_train(dataset.splits["train"])
         self.evals = {k: _Tensors(dataset, s) for k, s in dataset.splits.items() if k != "train"}
         self.aux = aux
@@ -373,6 +376,37 @@ class Trainer:
         u = _targets(self.n_tasks, logits.shape[-1], task, state[:, None])[:, 0]
         return output_loss(logits, u, self.n_tasks, self.config.loss).mean()
 
+    def _reject_loss(self) -> torch.Tensor:
+        """Refusal (``reject_weight``): a task sentence that means no task (or two tasks
+        equally) gets task targets 0 (1/2 on each); a sub-task sentence that means nothing,
+        given a real task, gets state targets 0 and the true task. With ``loss="ce"`` a zero
+        block is a uniform distribution. Start steps only, like the NL-initialisation loss."""
+        g, B, J = self.gen, self.config.batch_size, self.n_tasks
+        k = torch.randint(len(self.rejects), (B,), generator=g)
+        y = self.emb[self.rejects[k]]
+        target = self.reject_targets[k]
+        logits = self.net.decode(self.net.start(torch.zeros(B, self.ds.dim),
+                                                self.net.context(y)))
+        loss = self._block_loss(logits[:, :J], target).mean()
+        none = self.rejects[self.reject_targets.sum(-1) == 0]
+        if len(none):
+            wy, w, task, _ = self._init_batch()
+            w = self.emb[none[torch.randint(len(none), (B,), generator=g)]]
+            logits = self.net.decode(self.net.start(w, self.net.context(wy)))
+            t = torch.zeros(B, J).scatter_(1, task[:, None], 1.0)
+            loss = loss + (self._block_loss(logits[:, :J], t)
+                           + self._block_loss(logits[:, J:], torch.zeros_like(logits[:, J:]))
+                           ).mean()
+        return loss
+
+    def _block_loss(self, logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        if self.config.loss == "bce":
+            return F.binary_cross_entropy_with_logits(logits, target, reduction="none").sum(-1)
+        dist = torch.where(target.sum(-1, keepdim=True) > 0, target,
+                           torch.full_like(target, 1.0 / target.shape[-1]))
+        dist = dist / dist.sum(-1, keepdim=True)
+        return -(dist * F.log_softmax(logits, -1)).sum(-1)
+
     def _loss(self, y, h0, events, ground, g_emb, task, states):  # noqa: ANN001, ANN202
         hidden, logits = self.net.unroll(y, h0, events, ground, g_emb[:, :-1])
         u = _targets(self.n_tasks, logits.shape[-1], task, states)
@@ -395,6 +429,8 @@ class Trainer:
         loss = self._loss(*self._batch())
         if self.config.init_weight > 0:
             loss = loss + self.config.init_weight * self._init_loss(*self._init_batch())
+        if self.config.reject_weight > 0 and len(self.rejects):
+            loss = loss + self.config.reject_weight * self._reject_loss()
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         if self.config.clip:

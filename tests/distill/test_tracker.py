@@ -234,3 +234,59 @@ def test_distill_command_trains_the_thesis_start_step_with_no_start_cell(tmp_pat
     old = Tracker.load(out)
     assert old.net.w_s is None
     assert np.array_equal(old.reset(meta["automata"][0]["task"])[0], states)
+
+
+def test_reset_reports_the_decoded_task_and_start_state_with_probabilities(tracker):
+    tracker.reset(RETURN, "Carry the flag back home.", batch=2)
+    assert len(tracker.decisions) == 2
+    d = tracker.decisions[0]
+    assert (d.task, d.state) == ("flag_return", "navigate_home")
+    assert d.task_second == "flag_defend" and d.task_p > d.task_second_p
+    assert 0.0 < d.task_confidence <= d.task_p <= 1.0 and not d.snapped
+    assert set(d.to_dict()) >= {"task", "task_p", "state", "state_p", "task_second"}
+
+
+def test_reset_below_the_threshold_refuses_naming_the_two_best_and_runs_nothing(tracker):
+    from clare.distill.tracker import StartRefused
+
+    tracker.reset(DEFEND)
+    before = tracker._h.clone()
+    with pytest.raises(StartRefused) as err:
+        tracker.reset(RETURN, threshold=1.0)  # no decision is that certain
+    msg = str(err.value)
+    assert "'flag_return'" in msg and "'flag_defend'" in msg  # the two best candidates
+    assert err.value.decision.task == "flag_return"
+    assert torch.equal(tracker._h, before)  # the refused start replaced nothing
+    tracker.reset(RETURN, threshold=0.0)  # never refuses
+
+
+def test_snap_starts_from_the_verified_canonical_hidden_state(tracker):
+    """Snapped, what runs is exactly what clare verify checks: the task's own sentence and the
+    start step from h0 = 0 (initial state) or from the state's description."""
+    _, _, h = tracker.reset(RETURN, ["Carry the flag back home.", None], batch=2, snap=True)
+    ctx_home, h_home = tracker.canonical("flag_return", "navigate_home")
+    ctx0 = tracker.context("Find the flag and bring it back to base.")
+    assert torch.equal(h[0], h_home[0])
+    assert torch.equal(h[1], tracker.start(ctx0, None, 1)[0])
+    assert torch.equal(tracker._ctx[0], ctx_home[0]) and torch.equal(tracker._ctx[1], ctx0[0])
+    assert all(d.snapped for d in tracker.decisions)
+    bound = tracker.bind("Find the flag and bring it back to base.")
+    desc = tracker.description("flag_return", "navigate_home")
+    assert torch.equal(h_home, bound.initial_hidden(1, desc))
+    raw = tracker.reset(RETURN, "Carry the flag back home.")[2]
+    assert not torch.equal(raw[0], h[0])  # the sentence's own start differs from the snap
+
+
+def test_rollout_command_refuses_below_the_threshold_and_snaps(model_dir, capsys):
+    cache = ["--cache-dir", str(model_dir / "cache")]
+    code = main(["rollout", str(model_dir), "--task", RETURN, "--word", "found_flag",
+                 "--threshold", "1", *cache])
+    assert code == 1
+    err = capsys.readouterr().err
+    assert "matches no task clearly" in err and "flag_defend" in err
+    assert main(["rollout", str(model_dir), "--task", RETURN, "--word", "found_flag",
+                 "--threshold", "0", "--snap", "--json", *cache]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["start"]["snapped"] and doc["start"]["task"] == "flag_return"
+    assert main(["rollout", str(model_dir), "--task", RETURN, "--word", "-",
+                 "--threshold", "2", *cache]) == 2
