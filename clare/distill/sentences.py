@@ -530,7 +530,7 @@ def generate_family(automata: Sequence[Automaton], n: int, n_heldout: int = 0, s
         out += generate(lab, n, "train", seed, cut)
         out += generate(lab, n_heldout, "heldout", seed, cut)
     if rejects:
-        k = max(1, n // 4)
+        k = max(1, n // 4) if n else 0
         out += off_topic(k, "train", seed, cut) + off_topic(n_heldout // 4, "heldout", seed, cut)
         out += ambiguous(automata, k, "train", seed, cut)
         out += ambiguous(automata, n_heldout // 4, "heldout", seed, cut)
