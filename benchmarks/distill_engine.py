@@ -54,21 +54,31 @@ TWO_TASKS = {
 
 def _dfa_follow(tracker: Tracker, automaton, ctx: torch.Tensor, h: torch.Tensor, q0: int,  # noqa: ANN001
                 steps: int, rng: np.random.Generator) -> np.ndarray:
-    """Per row: did the tracker decode the DFA's state at every one of ``steps`` steps?"""
+    """Per row: did the tracker decode the DFA's state at every one of ``steps`` steps?
+    Each step: with probability 1/2 a class that loops on the current state (dwell), else a
+    uniform class; a random minterm of it; unread events fair coins half the time."""
     s = Sampler(automaton, tracker.events)
-    n = h.shape[0]
+    n, C = h.shape[0], automaton.alphabet.size
     q = np.full(n, q0)
     ok = np.ones(n, dtype=bool)
-    fam = {st.name: tracker.states.index(st.name) for st in automaton.states}
-    to_fam = np.array([fam[st.name] for st in automaton.states])
+    to_fam = np.array([tracker.states.index(st.name) for st in automaton.states])
+    minterm_of = [np.asarray(m) for m in s.minterms]
+    nbits = len(s.read_pos)
     for _ in range(steps):
+        c = rng.integers(C, size=n)
+        dwell = rng.random(n) < 0.5
+        for st in np.unique(q):
+            loops = s.loops[st]
+            rows = np.flatnonzero((q == st) & dwell)
+            if len(loops) and len(rows):
+                c[rows] = rng.choice(loops, size=len(rows))
+        m = np.array([minterm_of[k][rng.integers(len(minterm_of[k]))] for k in c])
         ev = np.zeros((n, len(tracker.events)), dtype=bool)
-        for i in range(n):
-            loops = s.loops[q[i]]
-            c = int(rng.choice(loops)) if len(loops) and rng.random() < 0.5 else \
-                int(rng.integers(automaton.alphabet.size))
-            ev[i] = s.vector(c, rng, 0.5)
-            q[i] = s.table[q[i], c]
+        noisy = rng.random(n) >= 0.5
+        free = np.flatnonzero(s.free)
+        ev[np.ix_(noisy, free)] = rng.random((int(noisy.sum()), len(free))) < 0.5
+        ev[:, s.read_pos] = ((m[:, None] >> np.arange(nbits)) & 1).astype(bool)
+        q = s.table[q, c]
         h = tracker.advance(h, ev, ctx)
         ok &= tracker.outputs(h).state.numpy() == to_fam[q]
     return ok
