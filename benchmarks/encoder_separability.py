@@ -15,6 +15,11 @@ task-paraphrase and NL-initialisation figures (``distill_measure.py``, ``distill
 which a nonlinear read-out (the tracker's start step and decoder) may or may not get right, and
 which move those figures from seed to seed. Compare encoders with ``--encoder``; the misses are
 named.
+
+``--engine N`` scores the sentence engine's data instead (``clare sentences``; issue 12): fit on N
+training sentences per label, score on the engine's held-out split (by lexicon and template,
+``--heldout-n`` per label) and on each ``--fresh FILE.jsonl`` (hand-written); ``--quiet`` prints
+no misses.
 """
 
 from __future__ import annotations
@@ -53,7 +58,7 @@ def logreg_predict(x: np.ndarray, y: np.ndarray, q: np.ndarray, seed: int) -> np
 
 
 def score(name: str, train: list[tuple[str, str]], held: list[tuple[str, str]], encode,
-          seeds: int) -> dict:  # noqa: ANN001
+          seeds: int, quiet: bool = False) -> dict:  # noqa: ANN001
     """Fit on (label, sentence) ``train``, score on ``held``; print the misses."""
     x = encode([s for _, s in train])
     y = np.array([label for label, _ in train])
@@ -63,7 +68,7 @@ def score(name: str, train: list[tuple[str, str]], held: list[tuple[str, str]], 
     logs = [logreg_predict(x, y, q, s) for s in range(seeds)]
     for i, (label, sentence) in enumerate(held):
         wrong = int(cen[i] != label) + sum(int(p[i] != label) for p in logs)
-        if wrong:
+        if wrong and not quiet:
             votes = [cen[i], *(p[i] for p in logs)]
             got = sorted({v for v in votes if v != label})
             print(f"  miss {name}: {sentence!r} ({label}) -> {', '.join(got)} "
@@ -81,6 +86,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("tasks", nargs="+")
     p.add_argument("--encoder", default=None)
     p.add_argument("--seeds", type=int, default=5)
+    p.add_argument("--engine", type=int, default=0, metavar="N")
+    p.add_argument("--heldout-n", type=int, default=100, metavar="N")
+    p.add_argument("--fresh", action="append", default=[], metavar="FILE")
+    p.add_argument("--quiet", action="store_true")
     args = p.parse_args(argv)
 
     from clare.distill.encoders import get_encoder
@@ -92,8 +101,10 @@ def main(argv: list[str] | None = None) -> int:
     def encode(texts: list[str]) -> np.ndarray:
         return np.asarray(enc.encode(texts), dtype=np.float32)
 
-    sets = {Path(f).stem: load(load_task(f), find_file(f)) for f in args.tasks}
     print(f"encoder: {enc.id} ({enc.dim}-d)")
+    if args.engine:
+        return engine_scores(args, [load_task(f) for f in args.tasks], encode)
+    sets = {Path(f).stem: load(load_task(f), find_file(f)) for f in args.tasks}
     score("tasks", [(stem, s) for stem, ps in sets.items() for s in ps.task_train],
           [(stem, s) for stem, ps in sets.items() for s in ps.task_heldout], encode, args.seeds)
     for stem, ps in sets.items():
@@ -101,6 +112,28 @@ def main(argv: list[str] | None = None) -> int:
               [(q, s) for q, sents in ps.states_train.items() for s in sents],
               [(q, s) for q, sents in ps.states_heldout.items() for s in sents],
               encode, args.seeds)
+    return 0
+
+
+def engine_scores(args: argparse.Namespace, automata: list, encode) -> int:  # noqa: ANN001
+    from clare.distill import sentences as engine
+
+    recs = engine.generate_family(automata, args.engine, args.heldout_n, rejects=False)
+    sets = {"engine held-out": [r for r in recs if r.split == "heldout"]}
+    for f in args.fresh:
+        names = {a.name for a in automata}
+        sets[f"fresh {Path(f).name}"] = [r for r in engine.load_jsonl(f) if r.task in names]
+    train = [r for r in recs if r.split == "train"]
+    for name, held in sets.items():
+        print(f"== {name} (trained on {args.engine} engine sentences per label)")
+        score("tasks", [(r.task, r.text) for r in train if r.state is None],
+              [(r.task, r.text) for r in held if r.state is None], encode, args.seeds,
+              args.quiet)
+        for a in automata:  # states within a task, as the tracker reads them given the task
+            score(f"{a.name} states", [(r.state, r.text) for r in train if r.task == a.name
+                                       and r.state is not None],
+                  [(r.state, r.text) for r in held if r.task == a.name and r.state is not None],
+                  encode, args.seeds, args.quiet)
     return 0
 
 
