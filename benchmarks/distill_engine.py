@@ -99,6 +99,8 @@ def measure(tracker: Tracker, automata, records, robots: int, threshold: float, 
         out["task"][task] = [sum(x.task == task for x in d), len(d)]
         out["refused"] += sum(x.task_confidence < threshold for x in d)
         out["sentences"] += len(d)
+        acc = [x for x in d if x.task_confidence >= threshold]
+        out.setdefault("task_accepted", {})[task] = [sum(x.task == task for x in acc), len(acc)]
     # start state, then continuations
     groups: dict[tuple[str, str], list[str]] = defaultdict(list)
     for r in records:
@@ -113,6 +115,9 @@ def measure(tracker: Tracker, automata, records, robots: int, threshold: float, 
         out["state"][f"{task}.{state}"] = [sum(right), len(d)]
         out["refused"] += sum(min(x.task_confidence, x.state_confidence) < threshold for x in d)
         out["sentences"] += len(d)
+        acc = [r for x, r in zip(d, right, strict=True)
+               if min(x.task_confidence, x.state_confidence) >= threshold]
+        out.setdefault("state_accepted", {})[f"{task}.{state}"] = [sum(acc), len(acc)]
         ok_texts = [t for t, r in zip(texts, right, strict=True) if r]
         if not ok_texts:
             continue
@@ -163,6 +168,11 @@ def report(name: str, m: dict) -> None:
              sum(f[c][1] for f in m["follow"].values() if c in f)]
         print(f"  follow {c}: {pct(s)}")
     print(f"  refused at threshold: {m['refused']}/{m['sentences']}")
+    for key in ("task_accepted", "state_accepted"):
+        v = m.get(key, {})
+        tot = [sum(x[0] for x in v.values()), sum(x[1] for x in v.values())]
+        print(f"  {key.replace('_', ' ')} (right / not refused): {pct(tot)}; "
+              + ", ".join(f"{k} {pct(x)}" for k, x in v.items()))
 
 
 def main() -> None:
