@@ -6,6 +6,10 @@ They go to the ``train`` lists of a paraphrase file in the distiller's format, b
 :mod:`clare.dsl.llm.paraphrasing`). Re-running adds to the file, deduplicated. Exit 0 when every
 list reached its count, 1 when the backend failed or the rounds ran out first (what was gathered is
 still saved), 2 on bad usage.
+
+The sentence engine, ``clare sentences`` (offline generator and the same LLM backends, JSONL with
+labels, held out by lexicon and template), is the way to make training sentences in bulk; this
+command stays for the hand-curated TOML paraphrase files.
 """
 
 from __future__ import annotations
