@@ -176,3 +176,35 @@ def test_decoder_decay_leaves_the_gru_weights_alone(ctf_data):
     every = Trainer(ctf_data, tiny_train(weight_decay=3.0, decay="all"))
     assert {g["weight_decay"] for g in every.opt.param_groups} == {3.0}
     assert type(Trainer(ctf_data, tiny_train(weight_decay=0.0)).opt) is torch.optim.Adam
+
+
+def test_refusal_loss_drives_task_outputs_down_on_off_topic_and_halves_ambiguous(ctf):
+    """The engine's rejects: an off-topic task sentence is trained to task outputs 0, an
+    ambiguous one to 1/2 on each of the two tasks it names (the start step only)."""
+    from clare.distill import sentences as engine
+    from clare.distill.paraphrases import from_sentences
+
+    recs = engine.generate_family(ctf, 30, 0, seed=0)
+    rejects = [(r.text, () if r.task == engine.NONE else tuple(r.task.split("|")))
+               for r in recs if r.task == engine.NONE or "|" in r.task]
+    assert {len(t) for _, t in rejects} == {0, 2}
+    sets = [from_sentences(a, recs, keep_own=False) for a in ctf]
+    data = ds_mod.build(ctf, HashingEncoder(32), tiny_data(), seed=0, paraphrases=sets,
+                        rejects=rejects)
+    assert len(data.rejects) == len(rejects)
+    assert sorted(data.reject_targets.sum(1).tolist()) == sorted(
+        [0.0 if not t else 1.0 for _, t in rejects])
+
+    def task_probs(weight: float) -> torch.Tensor:
+        t = Trainer(data, tiny_train(max_steps=150, reject_weight=weight))
+        t.fit(progress=False)
+        y = torch.as_tensor(data.embeddings[data.rejects])
+        with torch.no_grad():
+            logits = t.net.decode(t.net.start(torch.zeros_like(y), t.net.context(y)))
+        return torch.sigmoid(logits[:, : len(ctf)])
+
+    none = torch.as_tensor(data.reject_targets.sum(1) == 0)
+    on, off = task_probs(1.0), task_probs(0.0)
+    # (a tiny model on the hashing encoder: the effect is clear, not complete)
+    assert on[none].max(1).values.mean() < off[none].max(1).values.mean() - 0.15
+    assert (on[~none] - 0.5).abs().mean() < (off[~none] - 0.5).abs().mean()
