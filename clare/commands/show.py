@@ -2,8 +2,9 @@
 
 Draws a task file or an IR JSON file with Graphviz (:mod:`clare.automata.dot`): states labelled
 with their descriptions, accepting states double-circled, guards as edge labels. Without ``-o``
-the DOT source goes to stdout; ``.svg`` and ``.png`` need Graphviz's ``dot``; ``.hoa`` writes the
-HOA v1 export (:mod:`clare.automata.hoa`) instead of a drawing.
+the DOT source goes to stdout; ``.svg`` and ``.png`` run a ``dot`` (a system Graphviz, else the
+``graphviz-pure`` dependency); ``.hoa`` writes the HOA v1 export (:mod:`clare.automata.hoa`)
+instead of a drawing.
 """
 
 from __future__ import annotations
@@ -41,7 +42,9 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.output)
     try:
         if out.suffix.lower() == ".hoa":
-            out.write_text(hoa.to_hoa(a), encoding="utf-8")
+            from clare.outputs import write_text
+
+            write_text(out, hoa.to_hoa(a), what="drawing")
         else:
             dot.render(a, out)
     except OSError as err:
