@@ -126,6 +126,8 @@ class TrainConfig:
         d = self.to_dict()
         for k in ("budget", "max_steps", "patience", "stop_loss"):
             d.pop(k)
+        if d["reject_weight"] == 1.0:  # the default: checkpoints from before it existed resume
+            d.pop("reject_weight")
         return d
 
 

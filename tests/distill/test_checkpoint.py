@@ -199,7 +199,8 @@ def test_finite_weights_with_non_finite_outputs_are_an_error(capsys, model):
 
 
 def test_good_tiny_model_rolls_out(capsys, model):
-    rc, out, err = rollout(capsys, model, "--json")
+    # an untrained model is unsure of every task: --threshold 0 runs it instead of refusing
+    rc, out, err = rollout(capsys, model, "--json", "--threshold", "0")
     assert rc == 0, err
     doc = json.loads(out)
     assert len(doc["steps"]) == 3
