@@ -109,3 +109,66 @@ def test_tracker_gets_the_instruction_when_given():
     TrackerLayer(fake, a, ("switch_pressed",), "hit_the_switch", instruction="Hit it.").reset(2)
     TrackerLayer(fake, a, ("switch_pressed",), "hit_the_switch").reset(2)
     assert seen == ["Hit it.", a.task]
+
+
+# -- the real distilled tracker in the loop ------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def hts_tracker(tmp_path_factory):
+    """A tracker distilled from hit_the_switch alone (hashing encoder, about 10 s); the fixture
+    checks that it learnt the automaton on its validation walks."""
+    pytest.importorskip("clare.distill")
+    from clare.distill.dataset import DataConfig
+    from clare.distill.runner import distill
+    from clare.distill.tracker import Tracker
+    from clare.distill.train import TrainConfig
+    from clare.distill.walks import WalkConfig
+
+    out = tmp_path_factory.mktemp("hts-model")
+    result = distill(
+        [hit_the_switch()], out, encoder="hash-32",
+        data=DataConfig(walks=WalkConfig(walks=100, max_length=8), val_walks=40),
+        train=TrainConfig(max_steps=100, batch_size=32, decoder_hidden=32, lr=5e-3,
+                          eval_every=50, threads=1),
+        cache_dir=out / "cache", progress=False)
+    assert result.metrics["final"]["val"]["state_acc"] == 1.0, result.metrics["final"]
+    return Tracker.load(out, cache_dir=out / "cache")
+
+
+def test_real_tracker_in_the_loop_runs_the_episodes_the_dfa_runs(hts_tracker):
+    from clare.policy.runner import SimConfig, simulate
+
+    a = hit_the_switch()
+    cfg = SimConfig("hit_the_switch", robots=3, episodes=4, seed=1)
+    learnt = simulate(a, cfg, tracker=hts_tracker).to_json()
+    exact = simulate(a, cfg).to_json()
+    assert learnt["layer"] == "tracker" and exact["layer"] == "dfa"
+    assert learnt["tracker_dfa_agreement"] == 1.0
+    assert learnt["tracker_unknown_state_steps"] == 0
+    for k in ("success_rate", "length_mean", "milestones", "counters"):
+        assert learnt[k] == exact[k], k
+    assert learnt["success_rate"] > 0
+
+
+class EventBlind:
+    """The real tracker, fed no events: its robots never learn the switch was pressed."""
+
+    def __init__(self, tracker):
+        self.tracker, self.family = tracker, tracker.family
+
+    def reset(self, *args, **kw):
+        return self.tracker.reset(*args, **kw)
+
+    def step(self, events):
+        return self.tracker.step(np.zeros_like(events))
+
+
+def test_tracker_in_the_loop_is_measured_against_the_dfa(hts_tracker):
+    from clare.policy.runner import SimConfig, simulate
+
+    a = hit_the_switch()
+    cfg = SimConfig("hit_the_switch", robots=3, episodes=2, horizon=150, seed=1)
+    out = simulate(a, cfg, tracker=EventBlind(hts_tracker)).to_json()
+    assert out["success_rate"] == 0.0  # nobody ever heads for the goal
+    assert out["milestones"]["switch_pressed"] == 1.0  # though the switch was pressed
+    assert out["tracker_dfa_agreement"] < 1.0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import torch
@@ -27,8 +28,38 @@ def test_clare_check_fails_a_test_with_the_counterexample(clare_check, flag_retu
         clare_check(model, a, depth=3, epsilon=0.05)
 
 
-def test_clare_settings_come_from_the_command_line(clare_settings):
-    assert set(clare_settings) == {"depth", "epsilon", "delta"}
+def test_clare_settings_default_to_the_documented_values(clare_settings):
+    # this suite is run without --clare-* options
+    assert clare_settings == {"depth": 4, "epsilon": 0.01, "delta": 0.001}
+
+
+TASK = Path(__file__).resolve().parents[2] / "examples" / "tasks" / "flag_return.clare"
+
+INNER = f"""
+from clare.dsl import load_task
+from clare.verify.emulator import DFAEmulator
+
+
+def test_inner(clare_settings, clare_check):
+    print("SETTINGS", sorted(clare_settings.items()))
+    a = load_task({str(TASK)!r})
+    for v in clare_check(DFAEmulator(a), a):
+        print("VERDICT", v.method, sorted((k, v.parameters[k]) for k in
+              ("depth", "epsilon", "delta") if k in v.parameters))
+"""
+
+
+def test_clare_settings_and_clare_check_honour_the_command_line_options(pytester):
+    """The options reach both the fixture and the checks clare_check runs when the test names
+    no parameters (a plugin that ignored them would run depth 4, epsilon 0.01)."""
+    pytester.makepyfile(INNER)
+    result = pytester.runpytest("-s", "-p", "no:cacheprovider", "--clare-depth", "1",
+                                "--clare-epsilon", "0.5", "--clare-delta", "0.25")
+    result.assert_outcomes(passed=1)
+    lines = [line.rsplit(".py ", 1)[-1] for line in result.outlines]
+    assert "SETTINGS [('delta', 0.25), ('depth', 1), ('epsilon', 0.5)]" in lines
+    assert "VERDICT exhaustive [('depth', 1)]" in lines
+    assert "VERDICT statistical [('delta', 0.25), ('epsilon', 0.5)]" in lines
 
 
 def test_plugin_module_does_not_import_torch():

@@ -63,3 +63,40 @@ def test_walks_cover_every_reachable_transition_of_a_thesis_task(flag_return_aut
     collect()
     assert len(seen) == a.num_states * a.alphabet.size
     assert np.asarray(a.table).size == len(seen)
+
+
+def _least_used_order_holds(a, word) -> bool:
+    """Along the walk's own path, every step takes a transition of the state it is in that the
+    walk had used least among that state's transitions (to distinct targets)."""
+    table = np.asarray(a.table)
+    path = a.run(word)
+    used: dict[tuple[int, int], int] = {}
+    for q, t in zip(path[:-1], path[1:], strict=True):
+        counts = [used.get((q, u), 0) for u in sorted(set(table[q].tolist()))]
+        if used.get((q, t), 0) != min(counts):
+            return False
+        used[(q, t)] = used.get((q, t), 0) + 1
+    return True
+
+
+@settings(max_examples=200, deadline=None, database=None, derandomize=True)
+@given(st.data())
+def test_walks_take_a_least_used_transition_of_the_state_they_are_in(data):
+    a = data.draw(cst.automata(max_states=4, max_events=2))
+    word = data.draw(cst.walks(a, max_length=12))
+    assert _least_used_order_holds(a, word)
+
+
+def test_walks_on_a_thesis_task_follow_the_least_used_order_and_leave_the_start(
+        flag_return_automaton):
+    a = flag_return_automaton
+
+    @settings(max_examples=60, deadline=None, database=None, derandomize=True)
+    @given(cst.walks(a, min_length=6, max_length=10))
+    def check(word):
+        assert _least_used_order_holds(a, word)
+        # from explore, found_flag (the transition not used yet) is taken on the second step
+        # at the latest, so every walk of 6 steps gets past the start state
+        assert set(a.run(word)) - {a.initial}
+
+    check()
