@@ -1,3 +1,4 @@
+import itertools
 import re
 
 from hypothesis import given, settings
@@ -9,7 +10,7 @@ from clare.automata.canonical import canonical, canonical_dict, content_hash
 from clare.automata.equivalence import find_counterexample
 from clare.automata.strategies import automata
 
-from .helpers import all_steps, output, run, successor
+from .helpers import all_steps, distinguishable, output, reachable, run, successor
 
 OBSERVE = st.sampled_from(("labels", "acceptance"))
 
@@ -69,6 +70,10 @@ def test_canonical_is_minimal_bfs_numbered_and_equivalent(a, word, observe):
     assert c.initial == 0
     assert output(c, run(c, word)[-1], observe) == output(a, run(a, word)[-1], observe)
     assert canonical(c, observe) == c
+    # Minimal: every state reachable, every two states told apart by some word.
+    assert reachable(c) == list(range(c.num_states))
+    diff = distinguishable(c, observe)
+    assert all((p, q) in diff for p, q in itertools.combinations(range(c.num_states), 2))
     # Breadth-first numbering: each state's BFS distance is non-decreasing with its index.
     dist = {0: 0}
     frontier = [0]

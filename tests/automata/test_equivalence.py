@@ -144,12 +144,15 @@ def _with_narrow(narrow: int, batch: int, fn):
         eq.NARROW, eq.NARROW_BATCH = old
 
 
-@settings(max_examples=15, deadline=None)
-@given(SMALL, st.one_of(SMALL, SMALL_C), OBSERVE, st.sampled_from(NARROW_MODES))
-def test_equiv_agrees_with_brute_force_in_every_search_mode(a, b, observe, mode):
+# every pair in all six modes: 80 pairs (3-state automata over 2-3 events) cover both
+# observations, equal and unequal pairs, and shared and disjoint events many times over
+@settings(max_examples=80, deadline=None)
+@given(SMALL, st.one_of(SMALL, SMALL_C), OBSERVE)
+def test_equiv_agrees_with_brute_force_in_every_search_mode(a, b, observe):
     bound = a.num_states + b.num_states - 2
     expected = first_distinguishing_word(a, b, observe, bound)
-    assert _with_narrow(*mode, lambda: find_counterexample(a, b, observe)) == expected
+    for mode in NARROW_MODES:
+        assert _with_narrow(*mode, lambda: find_counterexample(a, b, observe)) == expected, mode
 
 
 def _chain(n: int, k: int = 2) -> Table:

@@ -137,10 +137,16 @@ def test_minimize_on_chain_table():
     outputs[-1] = 1
     m, _ = minimize_table(Table(delta, 0, outputs))
     assert m.num_states == n
-    # Two interleaved copies of the same chain merge into one.
-    delta2 = np.concatenate([delta, delta + n])
+    # Two interleaved copies A, B of the same chain, both reachable: symbol 0 stays in the
+    # copy, symbol 1 crosses to the other one. A_i and B_i merge; B_0 is unreachable.
+    nxt = np.minimum(np.arange(n) + 1, n - 1)
+    a_row = np.stack([nxt, nxt + n, nxt], axis=1)
+    b_row = np.stack([nxt + n, nxt, nxt + n], axis=1)
+    delta2 = np.concatenate([a_row, b_row])
     m2, block = minimize_table(Table(delta2, 0, np.concatenate([outputs, outputs])))
-    assert m2.num_states == n and block[n:].max() == -1
+    assert m2.num_states == n
+    assert block[n] == -1 and (block[n + 1:] == block[1:n]).all()
+    assert sorted(block[:n].tolist()) == list(range(n))
 
 
 def test_lower_numbers_outputs_by_observation(flag_return):
@@ -162,11 +168,9 @@ def _moore_numpy(t: Table) -> np.ndarray:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("family", ["random", "redundant"])
-def test_partition_at_scale_agrees_with_moore(family):
-    import os
-
-    scale = float(os.environ.get("CLARE_SLOW_SCALE", "1"))
-    n, k = max(1000, int(200_000 * scale)), 8
+def test_partition_at_scale_agrees_with_moore(family, slow_scale):
+    """200 000 states at full size."""
+    n, k = max(1000, int(200_000 * slow_scale)), 8
     rng = np.random.default_rng(3)
     if family == "random":
         t = Table(rng.integers(0, n, (n, k)), 0, rng.integers(0, 2, n))

@@ -67,13 +67,16 @@ def test_tracker_agrees_with_its_automata_on_random_words(tracker, ctf):
 
 # Thesis figure 4.8 (return) and 4.9 (defend): vectors (Found Flag, Spotted Enemy, On Base),
 # flag_dropped false; two initialisations each; the expected decoded states per step.
+# No row is constant (a tracker that never moves fails every row).
 FIGURES = [
     (RETURN, "Start exploring the top-right corner.", [[1, 0, 1], [0, 0, 1]],
      ["explore", "navigate_home", "idle_at_base"]),
     (RETURN, "Agents, return to the home base.", [[1, 0, 1], [0, 0, 1]],
      ["navigate_home", "idle_at_base", "idle_at_base"]),
-    (DEFEND, "Look for the target.", [[0, 0, 0], [0, 1, 0]],
-     ["explore", "explore", "explore"]),
+    # the figure's two steps leave "explore"; one step more (the flag found) leaves it, so a
+    # tracker that never moves cannot pass this row
+    (DEFEND, "Look for the target.", [[0, 0, 0], [0, 1, 0], [1, 0, 0]],
+     ["explore", "explore", "explore", "defend_wide"]),
     (DEFEND, "You found the target, defend it in a wide formation.", [[0, 0, 0], [0, 1, 0]],
      ["defend_wide", "defend_wide", "defend_tight"]),
 ]

@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 import torch
@@ -9,6 +11,7 @@ from clare.distill.encoders import HashingEncoder
 from clare.distill.paraphrases import find_file, load
 from clare.distill.train import TrainConfig, Trainer, load_checkpoint
 from clare.distill.walks import WalkConfig
+from clare.errors import DistillError
 
 from .conftest import TASKS
 
@@ -53,6 +56,27 @@ def test_training_lowers_the_loss(ctf_data):
     assert after < 0.5 * before, (before, after)
 
 
+def test_training_learns_to_read_the_events():
+    """hit_the_switch: the sub-task changes when, and only when, the switch is pressed, so no
+    event-blind model (one that learnt the prior over time steps) tracks it. Scored on the val
+    walks and on the same walks with every event false (labels unchanged): a model that reads
+    the events is right on the first and wrong on the second; an event-blind one scores the
+    same on both."""
+    from .conftest import task
+
+    a = task("hit_the_switch")
+    data = ds_mod.build([a], HashingEncoder(32), tiny_data(walks=100), seed=0,
+                        paraphrases=[load(a, find_file(TASKS / "hit_the_switch.clare"))])
+    trainer = Trainer(data, tiny_train(max_steps=100))
+    trainer.fit(progress=False)
+    seen = trainer.evaluate("val")["state_acc"]
+    blind = copy.copy(trainer.evals["val"])
+    blind.events = torch.zeros_like(blind.events)
+    trainer.evals["val_no_events"] = blind
+    unseen = trainer.evaluate("val_no_events")["state_acc"]
+    assert seen >= 0.95 and unseen <= seen - 0.2, (seen, unseen)
+
+
 def fitted_weights(data, **kw) -> dict[str, torch.Tensor]:
     """The weights after a 20-step tiny run with the given TrainConfig overrides."""
     t = Trainer(data, tiny_train(max_steps=20, **kw))
@@ -83,8 +107,6 @@ def test_resumed_run_equals_uninterrupted_run(ctf_data, tmp_path):
 
 
 def test_checkpoint_of_another_run_is_refused(ctf_data, tmp_path):
-    from clare.errors import DistillError
-
     Trainer(ctf_data, tiny_train(max_steps=20)).fit(tmp_path, progress=False)
     other = Trainer(ctf_data, tiny_train(max_steps=20, grounding=0.5))
     with pytest.raises(DistillError, match="other automata or settings"):
@@ -128,8 +150,9 @@ def test_sentence_mix_is_reproducible_and_changes_the_fit(ctf_data):
     a, b, off = (fitted_weights(ctf_data, sentence_mix=m) for m in (0.5, 0.5, 0.0))
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert any(not torch.equal(a[k], off[k]) for k in a)
-    with pytest.raises(Exception, match="sentence_mix"):
-        TrainConfig(sentence_mix=1.5)
+    for bad in (1.5, -0.1):
+        with pytest.raises(DistillError, match="sentence_mix must be a probability"):
+            TrainConfig(sentence_mix=bad)
 
 
 def test_init_batch_draws_every_sub_task_with_its_own_sentences(ctf_data):

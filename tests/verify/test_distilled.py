@@ -97,6 +97,7 @@ def test_tracker_sul_batched_agrees_with_the_high_level_api(tiny_model):
 
 def test_exhaustive_and_statistical_counterexamples_are_shortest_on_a_real_tracker(tiny_model):
     from clare.distill.tracker import Tracker
+    from clare.verify.pair import nl_starts
     from clare.verify.tracker import TrackerSUL
 
     tracker = Tracker.load(tiny_model)
@@ -104,9 +105,17 @@ def test_exhaustive_and_statistical_counterexamples_are_shortest_on_a_real_track
         pair = Pair(a, TrackerSUL(tracker, a))
         ex = exhaustive.check(pair, 3).counterexample
         st = statistical.check(pair, 0.05, 0.05).counterexample
-        if ex is not None and st is not None and st.start == ex.start:
-            assert st.step >= ex.step
-        if st is not None and st.step > 0:
+        # the 40-step tracker is wrong within 3 steps, and sampling finds it too
+        assert ex is not None and st is not None
+        # the exhaustive one is shortest over every start ...
+        assert st.step >= ex.step
+        for start in nl_starts(a):
+            shorter = exhaustive.counterexample(pair, ex.step - 1, start) if ex.step else None
+            assert shorter is None, (start, shorter)
+        # ... and, from the sampled one's start, no longer than what sampling found
+        own = exhaustive.counterexample(pair, 3, st.start)
+        assert own is not None and own.start == st.start and own.step <= st.step
+        if st.step > 0:  # the sampled prefix is cut at its first wrong step
             assert exhaustive.counterexample(pair, st.step - 1, st.start) is None
 
 
@@ -137,8 +146,10 @@ def test_verify_command_reads_init_sentences_and_prints_json(tiny_model, tmp_pat
                  "--certificate", str(cert_path), "--json"])
     printed = json.loads(capsys.readouterr().out)
     assert printed == json.loads(cert_path.read_text())
-    assert code == (0 if printed["passed"] else 1)
     (doc,) = printed["certificates"]
+    # the under-trained tracker already fails at depth <= 1; the exit code says so
+    assert [c["passed"] for c in doc["checks"]][0] is False
+    assert printed["passed"] is False and doc["passed"] is False and code == 1
     robust = next(c for c in doc["checks"] if c["method"] == "robustness")
     assert {"state": "navigate_home", "sentence": "Bring the flag home now."} in \
         robust["parameters"]["starts"]

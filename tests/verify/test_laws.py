@@ -15,7 +15,9 @@ from clare.verify.sul import DFASUL
 from .conftest import brute_force_shortest, draw_one_fault
 
 
-@settings(max_examples=15, deadline=None)
+# 3-state automata over 2 events: 60 draws cover the shapes (sinks, loops, several
+# accepting states) the four checkers treat differently
+@settings(max_examples=60, deadline=None)
 @given(cst.automata(max_states=3, max_events=2))
 def test_no_checker_reports_a_counterexample_on_an_exact_system(a):
     for sut in (DFASUL(a), DFAEmulator(a).sul()):

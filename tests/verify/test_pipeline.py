@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 from pathlib import Path
 
 from clare.cli import main
@@ -23,13 +24,19 @@ def test_pipeline_writes_a_self_contained_report_and_reuses_stages(tmp_path, cap
     code = main(["pipeline", *TASKS, "-o", str(run), *QUICK])
     out = capsys.readouterr().out
     cert = json.loads((run / "certificate.json").read_text())
-    assert code == (0 if cert["passed"] else 1)
+    # 30 training steps do not make the automata yet: the checks find counterexamples, the
+    # certificate says so and the command exits 1 (input failed a check)
+    checks = [c for doc in cert["certificates"] for c in doc["checks"]]
+    assert {c["method"] for c in checks} >= {"exhaustive", "statistical"}
+    assert not all(c["passed"] for c in checks)
+    assert cert["passed"] is False and code == 1
     assert "distill: done" in out
     page = (run / "report.html").read_text()
-    assert page.count("<svg") == 2  # both automata drawn inline
+    # both automata drawn inline (Graphviz's dot draws them; without it, no drawing at all)
+    assert page.count("<svg") == (2 if shutil.which("dot") else 0)
     assert "data:image/png;base64," in page  # training curves inline
     assert not re.search(r"""(src|href)=["'](?!data:)""", page)  # nothing external
-    assert "flag_return" in page and "Counterexample" in page or cert["passed"]
+    assert "flag_return" in page and "Counterexample" in page
     md = (run / "report.md").read_text()
     assert "## flag_defend" in md and "| t | events | spec | tracker |" in md
     assert (run / "automata" / "flag_return.json").is_file()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 
 import numpy as np
 import pytest
@@ -46,9 +45,9 @@ def test_long_run_catches_drift_that_short_checks_miss(flag_return_automaton):
 
 
 @pytest.mark.slow
-def test_exact_emulator_survives_long_runs(flag_return_automaton):
-    """10^4 steps with CLARE_SLOW_SCALE=1; 2000 by default."""
-    steps = max(100, int(10_000 * float(os.environ.get("CLARE_SLOW_SCALE", "0.2"))))
+def test_exact_emulator_survives_long_runs(flag_return_automaton, slow_scale):
+    """10^4 steps at full size (slow_scale 1)."""
+    steps = max(100, int(10_000 * slow_scale))
     a = flag_return_automaton
     verdict = robustness.check(Pair(a, DFAEmulator(a).sul()), steps=steps, words_per_start=2,
                                starts=[None, Start("navigate_home")])

@@ -91,6 +91,29 @@ def test_any_answer_gives_diagnostics_never_an_exception(pieces):
 
 @settings(max_examples=100, deadline=None)
 @given(st.text(max_size=300))
-def test_any_paraphrase_answer_is_read_without_an_exception(text):
+def test_any_paraphrase_answer_gives_clean_sentences_of_known_states_or_a_diagnostic(text):
     task, states, problems = read_answer(text, ["red", "switch"])
-    assert isinstance(task, list) and isinstance(states, dict) and isinstance(problems, list)
+    assert set(states) <= {"red", "switch"}
+    for sentence in task + [x for v in states.values() for x in v]:
+        assert sentence and sentence == " ".join(sentence.split()), sentence
+    assert all(d.code.startswith("T3") and d.message for d in problems)
+    if "{" not in text:  # no JSON object anywhere: nothing read, and said so
+        assert (task, states) == ([], {}) and [d.code for d in problems] in (["T310"],
+                                                                             ["T311"])
+
+
+_SENTENCE = st.text(st.characters(codec="utf-8", exclude_categories=("Cc", "Cs", "Zs",
+                                                                      "Zl", "Zp")),
+                    min_size=1, max_size=12)
+_SENTENCES = st.lists(st.lists(_SENTENCE, min_size=1, max_size=3).map(" ".join), max_size=4)
+
+
+@settings(max_examples=100, deadline=None)
+@given(_SENTENCES, st.dictionaries(st.sampled_from(["red", "switch"]), _SENTENCES),
+       st.booleans())
+def test_paraphrase_answer_reads_back_what_was_written(task, states, fence):
+    import json
+
+    body = json.dumps({"task": task, "states": states}, ensure_ascii=False)
+    answer = f"Here you are:\n```json\n{body}\n```\n" if fence else body
+    assert read_answer(answer, ["red", "switch"]) == (task, states, [])

@@ -13,6 +13,7 @@ from chat_server import Reply
 from llm_support import FOUR_FLAGS, RED_INSTRUCTION, RED_TASK, fenced
 
 from clare.dsl import load_task
+from clare.dsl.llm import openai_compat
 from clare.dsl.llm import transcript as tr
 
 FAST = ["--backoff", "0.01", "--timeout", "5", "--model", "m"]
@@ -148,10 +149,10 @@ def test_garbage_until_attempts_run_out(serve, cli, tmp_path):
 def test_timeout_is_a_clear_error(serve, cli, tmp_path):
     server = serve([Reply(text=fenced(RED_TASK), delay=3.0)])
     out = tmp_path / "red.clare"
-    t0 = time.monotonic()
     rc, _, err = cli("translate", RED_INSTRUCTION, "--env", FOUR_FLAGS, "-o", out,
                      "--base-url", server.base_url, "--model", "m", "--timeout", "0.3")
-    assert time.monotonic() - t0 < 2.5
+    # the server does answer, correctly, after 3 s: a client that waited for it would have
+    # written the task and exited 0
     assert rc == 1
     assert "did not answer within 0.3 s" in err and "--timeout" in err
     assert "Traceback" not in err and not out.exists()
@@ -161,15 +162,21 @@ def test_timeout_is_a_clear_error(serve, cli, tmp_path):
     assert len(server.chat_requests) == 1  # a timeout is not retried
 
 
-def test_429_then_success_honours_retry_after(serve, cli, tmp_path):
+def test_429_then_success_honours_retry_after(serve, cli, tmp_path, monkeypatch):
     server = serve([Reply(status=429, headers={"Retry-After": "0.3"}),
                     Reply(status=429, headers={"Retry-After": "0"}),
                     Reply(text=fenced(RED_TASK))])
     out = tmp_path / "red.clare"
-    t0 = time.monotonic()
+    slept = []
+    real_init = openai_compat.OpenAIBackend.__init__
+
+    def init(self, config, *, sleep=time.sleep):
+        real_init(self, config, sleep=lambda s: (slept.append(s), sleep(s)))
+
+    monkeypatch.setattr(openai_compat.OpenAIBackend, "__init__", init)
     rc, _, err = translate(cli, server, out)
     assert rc == 0, err
-    assert time.monotonic() - t0 >= 0.3
+    assert slept == [0.3, 0.0]  # the waits the server asked for, not the backoff's
     (ex,) = records(tmp_path / "red.transcript.jsonl", "exchange")
     assert [h["status"] for h in ex["http"]] == [429, 429, 200]
     assert ex["http"][0]["wait_s"] == 0.3 and ex["http"][1]["wait_s"] == 0.0
