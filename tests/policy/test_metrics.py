@@ -103,3 +103,17 @@ def test_summary_without_a_success_has_no_success_length():
     out = summarize([_batch(2, 3, [None, None])])
     assert out["success_rate"] == 0.0 and out["length_success_median"] is None
     assert out["length_median"] == 3.0
+
+
+def test_summary_of_no_episodes_is_zero_not_nan():
+    out = summarize([EpisodeBatch(0, 5)])
+    assert out["episodes"] == 0 and out["successes"] == 0
+    assert (out["success_rate"], out["length_mean"], out["length_median"]) == (0.0, 0.0, 0.0)
+    assert out["length_success_median"] is None
+
+
+def test_counter_a_batch_never_reported_counts_zero_there():
+    a = _batch(2, 4, [None, None], counts={"c": _i(1, 2)})
+    b = _batch(2, 4, [None, None])
+    out = summarize([a, b])
+    assert out["counters"] == {"c": {"mean": 3.0, "median": 2.0, "total": 12}}

@@ -51,3 +51,103 @@ def test_reading_a_non_certificate_is_a_clear_error(tmp_path):
     p.write_text('{"schema": "other"}')
     with pytest.raises(SerializationError, match="not a clare.certificate/1"):
         certificate.read(p)
+
+
+# -- the document, field by field ---------------------------------------------------------------
+
+def _verdicts(a):
+    bad = Pair(a, DFASUL(a, corrupt={("navigate_home", 4): "navigate_home"}))
+    return [exhaustive.check(bad, 3), exhaustive.check(Pair(a, DFASUL(a)), 2)]
+
+
+def test_certificate_document_has_every_documented_field(flag_return_automaton):
+    import datetime as dt
+
+    from clare import __version__
+
+    a = flag_return_automaton
+    verdicts = _verdicts(a)
+    cert = certificate.certificate(a, verdicts, model="sha256:m", encoder="hash-8",
+                                   extra={"note": 1})
+    assert set(cert) == {"schema", "created", "clare_version", "automaton", "model",
+                         "encoder", "passed", "checks", "extra"}
+    assert cert["schema"] == "clare.certificate/1" and cert["clare_version"] == __version__
+    created = dt.datetime.fromisoformat(cert["created"])
+    assert created.utcoffset() == dt.timedelta(0)  # UTC, explicitly
+    assert abs((dt.datetime.now(dt.UTC) - created).total_seconds()) < 3600
+    assert cert["automaton"] == {"name": "flag_return", "hash": content_hash(a, "labels"),
+                                 "states": ["explore", "navigate_home", "idle_at_base"],
+                                 "task": a.task}
+    assert (cert["model"], cert["encoder"], cert["extra"]) == ("sha256:m", "hash-8", {"note": 1})
+    assert cert["passed"] is False
+    assert cert["checks"] == [v.to_dict() for v in verdicts]
+    # the caller's task sentence wins over the automaton's; no "extra" key unless given
+    other = certificate.certificate(a, verdicts[1:], task="Bring it home.")
+    assert other["automaton"]["task"] == "Bring it home." and "extra" not in other
+    assert other["passed"] is True and other["model"] is None and other["encoder"] is None
+
+
+def test_bundle_passes_exactly_when_every_certificate_passes(flag_return_automaton):
+    a = flag_return_automaton
+    ok = certificate.certificate(a, _verdicts(a)[1:])
+    bad = certificate.certificate(a, _verdicts(a))
+    assert certificate.bundle([ok, ok]) == {"schema": "clare.certificate/1+bundle",
+                                            "passed": True, "certificates": [ok, ok]}
+    assert certificate.bundle([ok, bad])["passed"] is False
+    assert certificate.bundle([])["passed"] is True  # nothing failed
+
+
+def test_single_certificate_counterexamples_and_summary(flag_return_automaton):
+    a = flag_return_automaton
+    verdicts = _verdicts(a)
+    verdicts[0].counts["seconds"] = 0.5
+    verdicts[1].counts.pop("seconds", None)
+    cert = certificate.certificate(a, verdicts)
+    assert certificate.counterexamples(cert) == [verdicts[0].counterexample]
+    lines = certificate.summary(cert).splitlines()
+    h = content_hash(a, "labels")
+    assert lines[0] == f"flag_return ({h[:19]}...): FAILED"
+    assert lines[1] == f"  FAIL  exhaustive: {verdicts[0].counterexample.describe()} [0.50 s]"
+    assert lines[2] == f"  ok    exhaustive: {verdicts[1].statement}"
+    assert len(lines) == 3
+    passed = certificate.certificate(a, verdicts[1:])
+    passed["automaton"]["name"] = ""
+    assert certificate.summary(passed).splitlines()[0] == f"automaton ({h[:19]}...): PASSED"
+
+
+def test_written_certificate_is_indented_json_ending_in_a_newline(tmp_path,
+                                                                 flag_return_automaton):
+    a = flag_return_automaton
+    cert = certificate.bundle([certificate.certificate(a, _verdicts(a))])
+    path = tmp_path / "c.json"
+    certificate.write(cert, path)
+    assert path.read_text(encoding="utf-8") == json.dumps(cert, indent=2) + "\n"
+    assert certificate.read(path) == cert
+
+
+def test_model_hash_is_sha256_over_names_and_bytes_of_the_weight_files(tmp_path):
+    import hashlib
+
+    (tmp_path / "b.safetensors").write_bytes(b"B")
+    (tmp_path / "a.safetensors").write_bytes(b"A")
+    (tmp_path / "model.json").write_text("{}")  # not weights: not hashed
+    expected = hashlib.sha256(b"a.safetensors\0A" + b"b.safetensors\0B").hexdigest()
+    assert certificate.model_hash(tmp_path) == "sha256:" + expected
+    (tmp_path / "b.safetensors").rename(tmp_path / "c.safetensors")  # same bytes, new name
+    assert certificate.model_hash(tmp_path) != "sha256:" + expected
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(SerializationError, match="empty: no .safetensors weights to hash"):
+        certificate.model_hash(empty)
+
+
+def test_reading_what_is_not_json_or_has_no_schema_is_a_clear_error(tmp_path):
+    p = tmp_path / "x.json"
+    p.write_text("{not json")
+    with pytest.raises(SerializationError, match=r"x.json: cannot read certificate \("):
+        certificate.read(p)
+    with pytest.raises(SerializationError, match="cannot read certificate"):
+        certificate.read(tmp_path / "missing.json")
+    p.write_text("{}")
+    with pytest.raises(SerializationError, match="x.json: not a clare.certificate/1 document"):
+        certificate.read(p)

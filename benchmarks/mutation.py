@@ -1,0 +1,130 @@
+"""Mutation testing with mutmut: one module at a time, against the tests of that module.
+
+For each module named (default: all of TARGETS), the repository's ``clare/``, ``tests/``,
+``examples/`` and ``pyproject.toml`` are copied to a scratch directory, a ``[tool.mutmut]``
+section that mutates only that module and runs only its tests is appended to the copy's
+pyproject.toml (the real one is never touched), and ``mutmut run`` runs there. Printed per
+module: killed / total and the score; written to ``--out`` (default ``runs/mutation``): one
+``<module>.txt`` per module with every surviving mutant's diff, and ``scores.json``.
+
+Not part of CI (minutes per module on 2 cores). Needs ``pip install -e '.[test,dev]'``::
+
+    python benchmarks/mutation.py clare/policy/metrics.py clare/verify/certificate.py
+    python benchmarks/mutation.py --list
+
+A score counts killed and timed-out mutants over all mutants (mutmut's own definition);
+docs/benchmarks.md, *Mutation testing*, lists the measured scores and why each survivor is
+equivalent or harmless.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: module -> the tests that exercise it (mutmut runs only the tests that reach a mutant)
+TARGETS: dict[str, list[str]] = {
+    "clare/policy/metrics.py": ["tests/policy/test_metrics.py", "tests/policy/test_runner.py"],
+    "clare/verify/certificate.py": ["tests/verify/test_certificate.py"],
+    "clare/automata/canonical.py": ["tests/automata/test_canonical.py"],
+    "clare/automata/equivalence.py": ["tests/automata/test_equivalence.py"],
+    "clare/dsl/compiler.py": ["tests/dsl/test_diagnostics.py", "tests/dsl/test_examples.py",
+                              "tests/dsl/test_properties.py"],
+    "clare/automata/minimize.py": ["tests/automata/test_minimize.py"],
+    "clare/verify/exhaustive.py": ["tests/verify/test_exhaustive.py",
+                                   "tests/verify/test_laws.py"],
+    "clare/verify/statistical.py": ["tests/verify/test_statistical.py",
+                                    "tests/verify/test_laws.py"],
+}
+
+
+def _section(module: str, tests: list[str]) -> str:
+    quoted = ", ".join(f'"{t}"' for t in tests)
+    return (
+        "\n[tool.mutmut]\n"
+        'source_paths = ["clare"]\n'
+        f'only_mutate = ["{module}"]\n'
+        f"pytest_add_cli_args_test_selection = [{quoted}]\n"
+        'pytest_add_cli_args = ["-p", "no:cacheprovider", "-x", "-q"]\n'
+        'also_copy = ["examples"]\n'
+    )
+
+
+def _mutmut(work: Path, *args: str, timeout: float | None = None) -> str:
+    exe = Path(sys.executable).with_name("mutmut")
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    out = subprocess.run([str(exe), *args], cwd=work, env=env, capture_output=True, text=True,
+                         timeout=timeout)
+    return out.stdout + out.stderr
+
+
+def run_module(module: str, tests: list[str], children: int, timeout: float,
+               out_dir: Path) -> dict:
+    with tempfile.TemporaryDirectory(prefix="clare-mutmut-") as tmp:
+        work = Path(tmp)
+        ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+        for name in ("clare", "tests", "examples"):
+            shutil.copytree(ROOT / name, work / name, ignore=ignore)
+        text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+        (work / "pyproject.toml").write_text(text + _section(module, tests), encoding="utf-8")
+        t0 = time.perf_counter()
+        _mutmut(work, "run", "--max-children", str(children), timeout=timeout)
+        seconds = time.perf_counter() - t0
+        _mutmut(work, "export-cicd-stats")
+        stats = json.loads((work / "mutants" / "mutmut-cicd-stats.json").read_text())
+        names = [line.split(":")[0].strip()
+                 for line in _mutmut(work, "results").splitlines() if ":" in line]
+        diffs = [f"== {n}\n{_mutmut(work, 'show', n)}" for n in names]
+    killed = stats["killed"] + stats["timeout"]
+    total = stats["total"]
+    result = {"module": module, "tests": tests, "killed": killed, "total": total,
+              "score": round(killed / total, 4) if total else None,
+              "not_killed": {k: stats[k] for k in ("survived", "no_tests", "suspicious",
+                                                    "skipped", "segfault") if stats.get(k)},
+              "survivors": names, "seconds": round(seconds, 1)}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / (module.replace("/", ".") + ".txt")).write_text("\n".join(diffs) + "\n",
+                                                                 encoding="utf-8")
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("modules", nargs="*", help="modules to mutate (default: all targets)")
+    ap.add_argument("--list", action="store_true", help="print the targets and their tests")
+    ap.add_argument("--children", type=int, default=2, help="parallel mutmut workers")
+    ap.add_argument("--timeout", type=float, default=1800, help="seconds per module at most")
+    ap.add_argument("--out", type=Path, default=ROOT / "runs" / "mutation")
+    args = ap.parse_args(argv)
+    if args.list:
+        for module, tests in TARGETS.items():
+            print(module, "<-", " ".join(tests))
+        return 0
+    unknown = [m for m in args.modules if m not in TARGETS]
+    if unknown:
+        ap.error(f"no tests configured for {unknown}; targets: {sorted(TARGETS)}")
+    scores = []
+    for module in args.modules or list(TARGETS):
+        r = run_module(module, TARGETS[module], args.children, args.timeout, args.out)
+        scores.append(r)
+        print(f"{module}: {r['killed']}/{r['total']} killed ({100 * (r['score'] or 0):.1f}%), "
+              f"{len(r['survivors'])} survivors, {r['seconds']:.0f} s", flush=True)
+    path = args.out / "scores.json"
+    old = json.loads(path.read_text()) if path.exists() else {}
+    old.update({r["module"]: r for r in scores})
+    path.write_text(json.dumps(old, indent=2) + "\n", encoding="utf-8")
+    print(f"survivors' diffs and scores in {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
