@@ -101,3 +101,81 @@ def test_hash_format_and_observation(flag_return):
     assert content_hash(other, "acceptance") == content_hash(flag_return, "acceptance")
     # Events nothing depends on do not enter it.
     assert canonical_dict(flag_return)["events"] == ["flag_dropped", "found_flag", "on_base"]
+
+
+# The canonical JSON is a contract: every stage names its automaton by its hash, so the text
+# is pinned here, written out by hand from the module's definition (not by the code).
+FLAG_RETURN_CANONICAL = (
+    '{"delta":[[0,0,1,1,0,0,1,1],[1,0,1,0,2,2,2,2],[2,2,2,2,2,2,2,2]],'
+    '"events":["flag_dropped","found_flag","on_base"],"format":"clare.canonical/1",'
+    '"initial":0,"observe":"labels","states":['
+    '{"accepting":false,"description":"Explore the environment to find the flag."},'
+    '{"accepting":false,"description":"Navigate back to base with the flag."},'
+    '{"accepting":true,"description":"Stay idle at base."}]}'
+)
+
+
+def test_canonical_json_and_hash_of_the_thesis_task_are_pinned(flag_return):
+    import hashlib
+
+    from clare.automata.canonical import canonical_json
+
+    assert canonical_json(flag_return) == FLAG_RETURN_CANONICAL
+    # "labels" is every function's default observation
+    assert canonical(flag_return) == canonical(flag_return, "labels")
+    assert canonical_dict(flag_return) == canonical_dict(flag_return, "labels")
+    assert content_hash(flag_return) == content_hash(flag_return, "labels")
+    digest = hashlib.sha256(FLAG_RETURN_CANONICAL.encode("utf-8")).hexdigest()
+    assert content_hash(flag_return) == f"sha256:{digest}"
+    acceptance = canonical_json(flag_return, "acceptance")
+    assert acceptance == (
+        '{"delta":[[0,0,1,1,0,0,1,1],[1,0,1,0,2,2,2,2],[2,2,2,2,2,2,2,2]],'
+        '"events":["flag_dropped","found_flag","on_base"],"format":"clare.canonical/1",'
+        '"initial":0,"observe":"acceptance","states":['
+        '{"accepting":false},{"accepting":false},{"accepting":true}]}')
+
+
+def test_canonical_json_keeps_unicode_as_is_and_hashes_its_utf8(flag_return):
+    import hashlib
+
+    from clare.automata.canonical import canonical_json
+
+    states = list(flag_return.states)
+    states[2] = State("idle_at_base", "Warte an der Basis, bis zur Tür.", accepting=True)
+    a = Automaton(flag_return.events, tuple(states), 0, flag_return.edges)
+    text = canonical_json(a)
+    assert '"description":"Warte an der Basis, bis zur Tür."' in text
+    assert content_hash(a) == "sha256:" + hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def test_minterm_table_needs_every_event_the_automaton_reads(flag_return):
+    import pytest
+
+    from clare.automata.canonical import minterm_table
+
+    with pytest.raises(ValueError, match=r"events \['on_base'\] are read but not given"):
+        minterm_table(flag_return, ("found_flag", "flag_dropped"))
+    # a wider, reordered event list: bit i is events[i]; unread events change nothing
+    t = minterm_table(flag_return, ("spotted_enemy", "on_base", "found_flag", "flag_dropped"))
+    assert t.shape == (3, 16)
+    assert t[0].tolist() == [0, 0, 0, 0, 1, 1, 1, 1] * 2
+    assert t[1, 0b0010] == 2 and t[1, 0b1000] == 0 and t[1, 0b0001] == 1
+
+
+def test_relevant_drops_exactly_the_events_no_successor_depends_on():
+    # Automaton.alphabet already reads only the events that matter, so canonical() never
+    # reaches the dropping branch today; _relevant is its own guarantee, tested on its own.
+    import numpy as np
+
+    from clare.automata.canonical import _relevant
+
+    m = np.arange(8)
+    row = (m & 1) ^ ((m >> 2) & 1)  # depends on p (bit 0) and r (bit 2), not on q (bit 1)
+    full = np.stack([row, 1 - row, np.zeros(8, dtype=np.int64)])
+    table, events = _relevant(full, ("p", "q", "r"))
+    assert events == ("p", "r")
+    assert table.tolist() == [[0, 1, 1, 0], [1, 0, 0, 1], [0, 0, 0, 0]]
+    same, kept = _relevant(full[:, :4], ("p", "q"))  # r false: q still changes nothing
+    assert kept == ("p",) and same.tolist() == [[0, 1], [1, 0], [0, 0]]
+    whole, every = _relevant(table, ("p", "r"))  # nothing to drop: returned as it is
+    assert every == ("p", "r") and whole is table
