@@ -112,16 +112,14 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [m for m in args.modules if m not in TARGETS]
     if unknown:
         ap.error(f"no tests configured for {unknown}; targets: {sorted(TARGETS)}")
-    scores = []
+    path = args.out / "scores.json"
     for module in args.modules or list(TARGETS):
         r = run_module(module, TARGETS[module], args.children, args.timeout, args.out)
-        scores.append(r)
         print(f"{module}: {r['killed']}/{r['total']} killed ({100 * (r['score'] or 0):.1f}%), "
-              f"{len(r['survivors'])} survivors, {r['seconds']:.0f} s", flush=True)
-    path = args.out / "scores.json"
-    old = json.loads(path.read_text()) if path.exists() else {}
-    old.update({r["module"]: r for r in scores})
-    path.write_text(json.dumps(old, indent=2) + "\n", encoding="utf-8")
+              f"{len(r['survivors'])} not killed, {r['seconds']:.0f} s", flush=True)
+        scores = json.loads(path.read_text()) if path.exists() else {}
+        scores[module] = r  # after every module, so an interrupted run keeps what it measured
+        path.write_text(json.dumps(scores, indent=2) + "\n", encoding="utf-8")
     print(f"survivors' diffs and scores in {args.out}")
     return 0
 
