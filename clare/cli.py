@@ -31,6 +31,7 @@ COMMANDS: dict[str, str] = {
     "verify": "verify",
     "pipeline": "pipeline",
     "simulate": "simulate",
+    "train-policy": "train_policy",
 }
 
 #: one-line help, kept here so ``clare --help`` imports no command module.
@@ -47,6 +48,7 @@ SUMMARIES: dict[str, str] = {
     "verify": "check a distilled model against its automata",
     "pipeline": "check, compile, distil and verify, and write a report",
     "simulate": "run a multi-robot scenario with automata in the loop",
+    "train-policy": "train the learned sub-task policy with MAPPO (TorchRL)",
 }
 
 

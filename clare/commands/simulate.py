@@ -2,10 +2,12 @@
 
     clare simulate SCENARIO --task TASK_FILE [--tracker MODEL_DIR | --dfa]
         [--team-events on|off] [--robots N] --episodes N [--render out.gif] [--json]
+        [--policy POLICY_DIR] [--skills oracle|learned]
 
 Every robot tracks the task with the exact DFA (default, ``--dfa``) or the distilled tracker
-(``--tracker MODEL_DIR``) and runs the scripted skill of its current sub-task; the metrics of
-thesis figure 4.14 are printed (or written as JSON).
+(``--tracker MODEL_DIR``) and runs the scripted skill of its current sub-task, or, with
+``--policy``, the learned policy conditioned on its tracker state; the metrics of thesis
+figure 4.14 (full-task success and each stage's milestone) are printed (or written as JSON).
 """
 
 from __future__ import annotations
@@ -46,6 +48,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the sentence given to the tracker (default: the task's TASK)")
     parser.add_argument("--render", metavar="OUT", help="write the first episode as .gif/.mp4")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    parser.add_argument("--policy", metavar="POLICY_DIR",
+                        help="run a learned policy (from `clare train-policy`) instead of the "
+                             "scripted oracle skills")
+    parser.add_argument("--skills", choices=("oracle", "learned"), default=None,
+                        help="oracle: scripted skills (the default without --policy); "
+                             "learned: the --policy")
 
 
 def _load_task(path: str):
@@ -90,7 +98,22 @@ def run(args: argparse.Namespace) -> int:
     )
     if args.instruction and tracker is None:
         raise UsageError("--instruction needs --tracker (the DFA reads no sentence)")
-    result = simulate(automaton, config, tracker=tracker, render=bool(args.render))
+    skills = args.skills or ("learned" if args.policy else "oracle")
+    controller = None
+    if skills == "learned":
+        if not args.policy:
+            raise UsageError("--skills learned needs --policy POLICY_DIR")
+        from clare.policy.learned import LearnedPolicy, LearnedSkills
+
+        policy = LearnedPolicy.load(args.policy)
+
+        def controller(sc, automaton, layer):
+            return LearnedSkills(policy, sc, automaton, layer)
+    elif args.policy:
+        raise UsageError("--policy with --skills oracle: choose one")
+    result = simulate(automaton, config, tracker=tracker, render=bool(args.render),
+                      controller=controller)
+    result.extra["skills"] = skills
     out = result.to_json()
     if args.render:
         path = render_frames(result.frames, cls.SEMIDIMS, args.render,
@@ -101,7 +124,8 @@ def run(args: argparse.Namespace) -> int:
         print()
         return 0
     print(f"{args.scenario} / {automaton.name}: {out['episodes']} episodes, "
-          f"{args.robots} robots, layer={out['layer']}, team events={args.team_events}")
+          f"{args.robots} robots, layer={out['layer']}, skills={out['skills']}, "
+          f"team events={args.team_events}")
     print(f"  full-task success  {out['success_rate']:.3f} "
           f"({out['successes']}/{out['episodes']}; {out['truncated']} truncated)")
     for k, v in out["milestones"].items():

@@ -111,14 +111,19 @@ def _team(scenario, config: SimConfig) -> TeamEvents:
 
 
 def simulate(automaton: Automaton, config: SimConfig, tracker=None,
-             render: bool = False) -> SimResult:
+             render: bool = False, controller=None) -> SimResult:
     """Run ``config.episodes`` episodes of the scenario with every robot tracking ``automaton``
-    (exactly, or through ``tracker`` when given) and scripted skills; return the metrics."""
+    (exactly, or through ``tracker`` when given) and scripted skills; return the metrics.
+
+    ``controller(scenario, automaton, layer)``, when given, builds the controller used in
+    place of the oracle skills (an object with ``act(states)``; e.g. a learned policy,
+    :class:`clare.policy.learned.LearnedSkills`)."""
     with torch_threads(config.threads):
-        return _simulate(automaton, config, tracker, render)
+        return _simulate(automaton, config, tracker, render, controller)
 
 
-def _simulate(automaton: Automaton, config: SimConfig, tracker, render: bool) -> SimResult:
+def _simulate(automaton: Automaton, config: SimConfig, tracker, render: bool,
+              controller=None) -> SimResult:
     cls = scenario_class(config.scenario)
     horizon = config.horizon or cls.HORIZON
     batches: list[EpisodeBatch] = []
@@ -140,8 +145,11 @@ def _simulate(automaton: Automaton, config: SimConfig, tracker, render: bool) ->
         layer = shadow if tracker is None else TrackerLayer(
             tracker, automaton, sc.EVENTS, sc.NAME, instruction=config.instruction)
         team = _team(sc, config)
-        skills = OracleSkills(sc, tuple(s.name for s in automaton.states),
-                              seed=config.seed + index)
+        if controller is None:
+            skills = OracleSkills(sc, tuple(s.name for s in automaton.states),
+                                  seed=config.seed + index)
+        else:
+            skills = controller(sc, automaton, layer)
         accepting = np.zeros(automaton.num_states + 1, dtype=bool)  # index -1 -> last: False
         accepting[list(automaton.accepting)] = True
         names = [s.name for s in automaton.states] + ["?"]

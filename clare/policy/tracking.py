@@ -93,17 +93,19 @@ class TrackerLayer:
             [automaton._state_index.get(s, -1) for s in names], dtype=np.int64
         )
         self.unknown_steps = 0
+        #: the tracker's hidden states [B, d] after the last reset/step (a learned policy's h)
+        self.h = None
 
     def reset(self, batch: int) -> np.ndarray:
         """Start every robot from the task's sentence (h0 = 0: the initial state, thesis 4.5);
         the tracker's own decoded start state is used, not the automaton's."""
-        state_idx, _probs, _h = self.tracker.reset(self.instruction, batch=batch)
+        state_idx, _probs, self.h = self.tracker.reset(self.instruction, batch=batch)
         q = self._map(state_idx, batch)
         self.unknown_steps = 0  # counted over steps only
         return q
 
     def step(self, events: np.ndarray) -> np.ndarray:
-        state_idx, _probs, _h = self.tracker.step(_select(events, self.cols))
+        state_idx, _probs, self.h = self.tracker.step(_select(events, self.cols))
         return self._map(state_idx, events.shape[0])
 
     def _map(self, state_idx, batch: int) -> np.ndarray:

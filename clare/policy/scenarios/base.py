@@ -195,6 +195,46 @@ class EventScenario(BaseScenario):
     def render_items(self, env: int) -> list[RenderItem]:
         raise NotImplementedError
 
+    # -- sub-tasks for learning (thesis 4.3; clare.policy.rewards) ---------------------
+
+    #: sub-task (automaton state name) -> cost-to-go (envs, robots) of the object the state's
+    #: skill moves to or holds around; its negative is the shaping potential. Declared by each
+    #: scenario next to its layout; the reward rule itself is written once, in
+    #: :mod:`clare.policy.rewards`.
+    def subtask_cost(self, state: str) -> torch.Tensor:
+        raise SimulationError(f"scenario {self.NAME!r} declares no sub-task {state!r}")
+
+    def subtask_names(self) -> tuple[str, ...]:
+        """The sub-tasks (automaton state names) this scenario can train and run."""
+        return ()
+
+    def prepare_subtask(self, state: str, mask: torch.Tensor) -> None:
+        """Rearrange the masked environments (just reset) so that ``state`` is live: the world
+        a run of the task is in when its automaton has just entered ``state``. Initial states
+        need nothing."""
+
+    def _move_robots(self, pos: torch.Tensor, mask: torch.Tensor) -> None:
+        """Set robot positions (envs, N, 2) in the masked environments, zero their velocity."""
+        for i, r in enumerate(self.robots):
+            r.set_pos(torch.where(mask[:, None], pos[:, i], r.state.pos), batch_index=None)
+            r.set_vel(torch.where(mask[:, None], 0.0, r.state.vel), batch_index=None)
+
+    def _cluster(self, center: torch.Tensor, radius: float, lo: tuple[float, float],
+                 hi: tuple[float, float]) -> torch.Tensor:
+        """(envs, N, 2) robots on a ring of ``radius`` around (envs, 2) ``center`` (random
+        phase), clamped to the box ``lo``..``hi``: close enough to be one team-event
+        component."""
+        import math
+
+        b, n = self.world.batch_dim, self.n_robots
+        phase = self._uniform((b, 1), 0.0, 2 * math.pi)
+        ang = phase + torch.arange(n, device=self.world.device)[None] * (2 * math.pi / n)
+        ring = torch.stack([torch.cos(ang), torch.sin(ang)], -1) * radius
+        pts = center[:, None] + ring
+        low = torch.tensor(lo, device=self.world.device)
+        high = torch.tensor(hi, device=self.world.device)
+        return torch.maximum(torch.minimum(pts, high), low)
+
     # -- VMAS API defaults ---------------------------------------------------------------
 
     def reward(self, agent: Agent) -> torch.Tensor:

@@ -130,11 +130,37 @@ class CaptureTheFlag(EventScenario):
         return d <= self.base_r
 
     def observation(self, agent):
+        """15-d: own position and velocity (2+2), flag carried (1), flag, base and enemy
+        relative (2+2+2), own events (4)."""
         p = agent.state.pos
         i = self.robots.index(agent)
         return torch.cat([p, agent.state.vel, self.flags.carrying(self.n_robots)[:, i].float(),
-                          self.flags.pos[:, 0] - p, self.base_pos - p, self.enemy_pos - p],
-                         dim=-1)
+                          self.flags.pos[:, 0] - p, self.base_pos - p, self.enemy_pos - p,
+                          self._events[:, i].float()], dim=-1)
+
+    # -- sub-tasks (thesis 4.3) ------------------------------------------------------------
+
+    def _flag_near(self, mask: torch.Tensor, carry_p: float) -> None:
+        """A robot by the flag (carrying it with probability ``carry_p``), the team around."""
+        b = self.world.batch_dim
+        flag = self.flags.origin[:, 0]
+        j = torch.randint(0, self.n_robots, (b,), device=self.world.device)
+        pos = self._cluster(flag, 0.16, (-0.95, -0.95), (0.95, 0.95))
+        pos[torch.arange(b), j] = flag + self._uniform((b, 2), -0.04, 0.04)
+        self._move_robots(pos, mask)
+        carry = mask & (torch.rand(b, device=self.world.device) < carry_p)
+        self.flags.carrier[:, 0] = torch.where(carry, j, self.flags.carrier[:, 0])
+        self.flags._follow(self.robot_pos())
+
+    def _ring_cost(self, radius: float) -> torch.Tensor:
+        """Distance of each robot to its slot on a ring of ``radius`` around the flag."""
+        import math
+
+        n = self.n_robots
+        ang = torch.arange(n, device=self.world.device) * (2 * math.pi / n)
+        ring = torch.stack([torch.cos(ang), torch.sin(ang)], -1) * radius
+        slots = self.flags.pos[:, 0, None] + ring[None]
+        return torch.linalg.vector_norm(self.robot_pos() - slots, dim=-1)
 
     def render_items(self, env: int) -> list[RenderItem]:
         items = [RenderItem("circle", *self.base_pos[env].tolist(), self.base_r, BASE_RGB,

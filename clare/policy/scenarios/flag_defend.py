@@ -50,5 +50,31 @@ class Scenario(CaptureTheFlag):
         tight = (self._flag_dist() <= self.tight_r + 0.1).all(dim=1)
         return {"threat_steps": threat.long(), "tight_steps": (threat & tight).long()}
 
+    def subtask_names(self) -> tuple[str, ...]:
+        return ("explore", "defend_wide", "defend_tight")
+
+    def subtask_cost(self, state: str) -> torch.Tensor:
+        """``explore``: distance to the flag; ``defend_wide``/``defend_tight``: distance to
+        the robot's slot on the ring of ``wide_r``/``tight_r`` around the flag."""
+        if state == "explore":
+            return self._flag_dist()
+        if state == "defend_wide":
+            return self._ring_cost(self.wide_r)
+        if state == "defend_tight":
+            return self._ring_cost(self.tight_r)
+        return super().subtask_cost(state)
+
+    def prepare_subtask(self, state: str, mask: torch.Tensor) -> None:
+        """Both defend states: the team by the flag (nobody carries it); ``defend_tight``: the
+        enemy close to it too."""
+        if state in ("defend_wide", "defend_tight"):
+            self._flag_near(mask, 0.0)
+            if state == "defend_tight":  # entered on spotted_enemy: the enemy by the flag
+                near = self.flags.origin[:, 0] + self._uniform(self.enemy_pos.shape, -0.2, 0.2)
+                self.enemy_pos = torch.where(mask[:, None], near.clamp(-0.9, 0.9),
+                                             self.enemy_pos)
+            self._sync()
+            self._compute_events()
+
     def done(self) -> torch.Tensor:
         return torch.zeros(self.world.batch_dim, dtype=torch.bool, device=self.world.device)

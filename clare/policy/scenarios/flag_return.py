@@ -26,5 +26,36 @@ class Scenario(CaptureTheFlag):
             "team_home": self.on_base().all(dim=1),
         }
 
+    def subtask_names(self) -> tuple[str, ...]:
+        return ("explore", "navigate_home", "idle_at_base")
+
+    def subtask_cost(self, state: str) -> torch.Tensor:
+        """``explore``: distance to the flag; ``navigate_home``: the flag's distance to base
+        plus half the robot's distance to the flag; ``idle_at_base``: distance to base."""
+        pos = self.robot_pos()
+        flag = self.flags.pos[:, 0]
+        to_base = torch.linalg.vector_norm(pos - self.base_pos[:, None], dim=-1)
+        if state == "explore":
+            return torch.linalg.vector_norm(pos - flag[:, None], dim=-1)
+        if state == "navigate_home":
+            home = torch.linalg.vector_norm(flag - self.base_pos, dim=-1)
+            return home[:, None] + 0.5 * torch.linalg.vector_norm(pos - flag[:, None], dim=-1)
+        if state == "idle_at_base":
+            return to_base
+        return super().subtask_cost(state)
+
+    def prepare_subtask(self, state: str, mask: torch.Tensor) -> None:
+        """``navigate_home``: a robot by the flag (carrying it in half the environments), the
+        team around it; ``idle_at_base``: the flag home, the team on the base's rim."""
+        if state == "navigate_home":
+            self._flag_near(mask, 0.5)
+        elif state == "idle_at_base":
+            self.flags.placed[:, 0] = self.flags.placed[:, 0] | mask
+            self.flags.pos[:, 0] = torch.where(mask[:, None], self.base_pos, self.flags.pos[:, 0])
+            self._move_robots(self._cluster(self.base_pos, 0.3, (-0.95, -0.95), (0.95, 0.95)),
+                              mask)
+        self._sync()
+        self._compute_events()
+
     def counters(self) -> dict[str, torch.Tensor]:
         return {"flag_drops": self.flags.dropped.sum(dim=1)}

@@ -157,14 +157,63 @@ class Scenario(TwoRooms):
         return {"flag_drops": self.flags.dropped.sum(dim=1)}
 
     def observation(self, agent):
+        """28-d: own position and velocity (2+2), flags carried (4), flags relative by colour
+        (8), switch and own goal relative (2+2), gate open (1), own events (5), doorway
+        relative (2)."""
         i = self.robots.index(agent)
         p = agent.state.pos
         held = self.flags.carrying(self.n_robots)[:, i].float()
         rel_flags = (self.flags.pos - p[:, None]).flatten(1)
         return torch.cat([
             p, agent.state.vel, held, rel_flags, self.switch_pos - p, self.goal_pos[:, i] - p,
-            self.gate.open[:, None].float(),
+            self.gate.open[:, None].float(), self._events[:, i].float(), self.door_pos() - p,
         ], dim=-1)
+
+    # -- sub-tasks (thesis 4.3): what each state's skill moves to ------------------------
+
+    def subtask_names(self) -> tuple[str, ...]:
+        return (*COLOURS, "switch", "goal")
+
+    def subtask_cost(self, state: str) -> torch.Tensor:
+        """Cost-to-go per robot: ``<colour>`` the distance to that flag; ``switch`` the key
+        flag's path to the switch plus half the robot's distance to the flag (the carrier's is
+        0, escorts stay close); ``goal`` the path to the robot's own goal."""
+        pos = self.robot_pos()
+        if state in COLOURS:
+            flag = self.flags.pos[:, COLOURS.index(state), None]
+            return torch.linalg.vector_norm(pos - flag, dim=-1)
+        if state == "switch":
+            flag = self.flags.pos[:, self.key]
+            carry = self.route_length(flag, self.switch_pos)
+            return carry[:, None] + 0.5 * torch.linalg.vector_norm(pos - flag[:, None], dim=-1)
+        if state == "goal":
+            return self.route_length(pos, self.goal_pos)
+        return super().subtask_cost(state)
+
+    def prepare_subtask(self, state: str, mask: torch.Tensor) -> None:
+        """``switch``: a robot by the key flag (carrying it in half the environments), the team
+        around it; ``goal``: the key flag on the switch, the gate open, the team around it."""
+        if state == "switch":
+            b = self.world.batch_dim
+            flag = self.flags.origin[:, self.key]
+            j = torch.randint(0, self.n_robots, (b,), device=self.world.device)
+            pos = self._cluster(flag, 0.16, (-1.4, -0.9), (-0.1, 0.9))
+            pos[torch.arange(b), j] = flag + self._uniform((b, 2), -0.04, 0.04)
+            self._move_robots(pos, mask)
+            carry = mask & (torch.rand(b, device=self.world.device) < 0.5)
+            self.flags.carrier[:, self.key] = torch.where(carry, j,
+                                                          self.flags.carrier[:, self.key])
+            self.flags._follow(self.robot_pos())
+        elif state == "goal":
+            k = self.key
+            self.flags.placed[:, k] = self.flags.placed[:, k] | mask
+            self.flags.pos[:, k] = torch.where(mask[:, None], self.switch_pos,
+                                               self.flags.pos[:, k])
+            self.gate.set_open(self.world, self.gate.open | mask)
+            self._move_robots(self._cluster(self.switch_pos, 0.2, (-1.4, -0.9), (-0.1, 0.9)),
+                              mask)
+        self._sync()
+        self._compute_events()
 
     def render_items(self, env: int) -> list[RenderItem]:
         items = self._wall_items(env)

@@ -103,10 +103,37 @@ class Scenario(TwoRooms):
         }
 
     def observation(self, agent):
+        """12-d: own position and velocity (2+2), switch and own goal relative (2+2), gate open
+        (1), own event (1), doorway relative (2)."""
         i = self.robots.index(agent)
         p = agent.state.pos
         return torch.cat([p, agent.state.vel, self.switch_pos - p, self.goal_pos[:, i] - p,
-                          self.gate.open[:, None].float()], dim=-1)
+                          self.gate.open[:, None].float(), self._events[:, i].float(),
+                          self.door_pos() - p], dim=-1)
+
+    # -- sub-tasks (thesis 4.3) ------------------------------------------------------------
+
+    def subtask_names(self) -> tuple[str, ...]:
+        return ("find_switch", "goal")
+
+    def subtask_cost(self, state: str) -> torch.Tensor:
+        """``find_switch``: distance to the switch; ``goal``: path to the robot's own goal."""
+        pos = self.robot_pos()
+        if state == "find_switch":
+            return torch.linalg.vector_norm(pos - self.switch_pos[:, None], dim=-1)
+        if state == "goal":
+            return self.route_length(pos, self.goal_pos)
+        return super().subtask_cost(state)
+
+    def prepare_subtask(self, state: str, mask: torch.Tensor) -> None:
+        """``goal``: the switch pressed (gate open), the team around it."""
+        if state == "goal":
+            self.gate.set_open(self.world, self.gate.open | mask)
+            self.was_open = self.was_open | mask
+            pos = self._cluster(self.switch_pos, 0.15, (-1.4, -0.9), (-0.1, 0.9))
+            self._move_robots(pos, mask)
+            self._sync()
+            self._compute_events()
 
     def render_items(self, env: int) -> list[RenderItem]:
         items = self._wall_items(env)

@@ -66,6 +66,20 @@ class TwoRooms(EventScenario):
     def success(self) -> torch.Tensor:
         return self.at_goals().all(dim=1)
 
+    def door_pos(self) -> torch.Tensor:
+        """(envs, 2) the doorway's centre."""
+        return torch.zeros(self.world.batch_dim, 2, device=self.world.device)
+
+    def route_length(self, pos: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """Path length from ``pos`` to ``target`` (..., 2), through the doorway when they lie
+        in different rooms (a straight line through the wall would shape towards the wall)."""
+        straight = torch.linalg.vector_norm(target - pos, dim=-1)
+        door = torch.zeros_like(pos)
+        via = (torch.linalg.vector_norm(door - pos, dim=-1)
+               + torch.linalg.vector_norm(target - door, dim=-1))
+        cross = (pos[..., 0] * target[..., 0]) < 0
+        return torch.where(cross, via, straight)
+
     def _wall_items(self, env: int) -> list[RenderItem]:
         items = [RenderItem("box", 0.0, y, (self.WALL_T, self.SEMIDIMS[1] - self.GATE_HALF),
                             WALL_RGB) for y in self.wall_y]

@@ -1,0 +1,86 @@
+"""``clare train-policy``: train the learned multi-task policy with MAPPO (thesis 4.3, 4.7).
+
+    clare train-policy SCENARIO --task T... --tracker MODEL_DIR -o DIR
+        [--budget S] [--frames N] [--iterations N] [--device cpu|cuda] [--seed N]
+        [--envs N] [--critic mappo|ippo] [--resume]
+
+Sub-task segments of every (task, sub-task) pair, TorchRL ClipPPOLoss + GAE
+(:mod:`clare.policy.ppo`); a progress bar (frames, reward, sub-task success, frames/s, ETA);
+checkpoints (``policy.safetensors`` + ``policy.json``), ``curve.csv`` and ``curve.png`` in DIR.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from clare.errors import UsageError
+
+HELP = "train the learned sub-task policy with MAPPO (TorchRL)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from clare.policy.scenarios import NAMES
+
+    parser.add_argument("scenario", metavar="SCENARIO", help=f"one of: {', '.join(NAMES)}")
+    parser.add_argument("--task", required=True, nargs="+", metavar="TASK_FILE",
+                        help="the .clare task files to train on (all their sub-tasks)")
+    parser.add_argument("--tracker", required=True, metavar="MODEL_DIR",
+                        help="the distilled tracker whose hidden state conditions the policy")
+    parser.add_argument("-o", "--output", required=True, metavar="DIR")
+    parser.add_argument("--budget", type=float, default=None, metavar="S",
+                        help="wall-clock seconds of training (checked between iterations)")
+    parser.add_argument("--frames", type=int, default=None, metavar="N",
+                        help="stop after N frames (env steps x worlds; deterministic)")
+    parser.add_argument("--iterations", type=int, default=None, metavar="N")
+    parser.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--robots", type=int, default=3, metavar="N")
+    parser.add_argument("--envs", type=int, default=64, metavar="N",
+                        help="parallel worlds per task (default 64)")
+    parser.add_argument("--steps", type=int, default=32, metavar="N",
+                        help="steps per world per iteration (default 32)")
+    parser.add_argument("--horizon", type=int, default=120, metavar="STEPS",
+                        help="segment horizon (default 120)")
+    parser.add_argument("--critic", choices=("mappo", "ippo"), default="mappo")
+    parser.add_argument("--lr", type=float, default=3e-4)
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the run checkpointed in DIR")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from clare.commands.simulate import _load_task
+    from clare.policy.ppo import PPOConfig, train
+    from clare.policy.rl_env import EnvConfig
+    from clare.policy.scenarios import scenario_class
+    from clare.policy.tracking import load_tracker
+
+    scenario_class(args.scenario)
+    if args.budget is None and args.frames is None and args.iterations is None:
+        raise UsageError("give --budget, --frames or --iterations")
+    for flag, v in (("--budget", args.budget), ("--frames", args.frames),
+                    ("--iterations", args.iterations), ("--envs", args.envs),
+                    ("--steps", args.steps), ("--horizon", args.horizon)):
+        if v is not None and v <= 0:
+            raise UsageError(f"{flag} must be > 0, got {v}")
+    out = Path(args.output)
+    if args.resume and not (out / "policy.json").is_file():
+        raise UsageError(f"--resume: no checkpoint in {out}")
+    if not args.resume and (out / "policy.json").is_file():
+        raise UsageError(f"{out} already holds a policy", hint="use --resume or a new -o")
+    automata = [_load_task(t) for t in args.task]
+    tracker = load_tracker(args.tracker)
+    env_cfg = EnvConfig(args.scenario, robots=args.robots, n_envs=args.envs,
+                        horizon=args.horizon)
+    ppo = PPOConfig(steps=args.steps, lr=args.lr, iterations=args.iterations,
+                    frames=args.frames, budget_s=args.budget, seed=args.seed,
+                    device=args.device)
+    result = train(automata, tracker, out, env_cfg, ppo, net_overrides={"critic": args.critic},
+                   resume=args.resume, progress=not args.quiet, tracker_dir=args.tracker)
+    last = result.curve[-1] if result.curve else {}
+    print(f"trained {result.iterations} iterations, {result.frames} frames in "
+          f"{result.wall_s:.0f} s ({result.frames_per_s:.0f} frames/s); last sub-task "
+          f"success {last.get('segment_success', float('nan')):.3f}")
+    print(f"  policy in {out}/policy.safetensors, curve in {out}/curve.png")
+    return 0

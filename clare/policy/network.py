@@ -1,0 +1,149 @@
+"""The learned decentralised policy pi(a_i | z_i, h_i) and its critic (thesis 4.3, 4.7).
+
+Actor, per robot i:
+
+1. a per-robot MLP encoder of the observation, e_i = f(o_i);
+2. a graph attention layer over the robots' proximity graph, z_i = GATv2(e)_i (torch_geometric
+   ``GATv2Conv``); edges j -> i where ``|p_i - p_j| <= radius`` (``torch.cdist`` of the
+   positions ``o[..., :2]``, self-loops included), built per batch (no torch-cluster);
+3. concatenated with the tracker's hidden state h_i, *detached* (nothing trains the tracker);
+4. an MLP head to the location and scale of a TanhNormal over (force x, force y, grip) in
+   [-1, 1]^3.
+
+Critic: centralised (MAPPO: every robot's value reads all robots' observations and h) or
+decentralised (IPPO: its own only). Both are TorchRL TensorDict modules over the group
+``robot``: keys ``("robot", "observation")``, ``("robot", "h")`` -> ``("robot", "loc")``,
+``("robot", "scale")`` (actor) and ``("robot", "state_value")`` (critic).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+from torch import nn
+
+from clare.errors import SimulationError
+
+GROUP = "robot"
+
+
+@dataclass(frozen=True)
+class NetConfig:
+    """Network sizes (shrink for tests)."""
+
+    obs_dim: int
+    h_dim: int = 384
+    action_dim: int = 3
+    hidden: int = 128
+    heads: int = 2
+    radius: float = 0.5
+    gnn: bool = True
+    critic: str = "mappo"  # "mappo" centralised | "ippo" decentralised
+    critic_hidden: int = 256
+    n_robots: int = 3
+    min_scale: float = 1e-3
+
+    def __post_init__(self) -> None:
+        if self.critic not in ("mappo", "ippo"):
+            raise SimulationError(f"critic must be 'mappo' or 'ippo', got {self.critic!r}")
+        if self.hidden % self.heads:
+            raise SimulationError(f"hidden ({self.hidden}) must divide by heads ({self.heads})")
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+def radius_graph(pos: torch.Tensor, radius: float) -> torch.Tensor:
+    """Edge index [2, E] over the flattened (M * N) robots of (M, N, 2) positions: j -> i for
+    every pair within ``radius`` in the same environment, self-loops included."""
+    m, n, _ = pos.shape
+    adj = torch.cdist(pos, pos) <= radius
+    adj = adj | torch.eye(n, dtype=torch.bool, device=pos.device)
+    env, i, j = adj.nonzero(as_tuple=True)
+    return torch.stack([env * n + j, env * n + i])
+
+
+def _mlp(sizes: list[int], act=nn.Tanh) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for a, b in zip(sizes[:-1], sizes[1:], strict=True):
+        layers += [nn.Linear(a, b), act()]
+    return nn.Sequential(*layers[:-1])
+
+
+class ActorNet(nn.Module):
+    """(obs (..., N, F), h (..., N, H)) -> (loc, scale), each (..., N, action_dim)."""
+
+    def __init__(self, cfg: NetConfig) -> None:
+        super().__init__()
+        from torch_geometric.nn import GATv2Conv
+
+        self.cfg = cfg
+        d = cfg.hidden
+        self.encoder = _mlp([cfg.obs_dim, d, d])
+        self.gnn = GATv2Conv(d, d // cfg.heads, heads=cfg.heads, add_self_loops=False) \
+            if cfg.gnn else None
+        head_in = d + (d if cfg.gnn else 0) + cfg.h_dim
+        self.head = _mlp([head_in, d, d, 2 * cfg.action_dim])
+
+    def forward(self, obs: torch.Tensor, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        lead = obs.shape[:-2]
+        n = obs.shape[-2]
+        x = obs.reshape(-1, n, obs.shape[-1])
+        e = torch.tanh(self.encoder(x))
+        parts = [e]
+        if self.gnn is not None:
+            edges = radius_graph(x[..., :2], self.cfg.radius)
+            z = self.gnn(e.reshape(-1, e.shape[-1]), edges).reshape(e.shape)
+            parts.append(torch.tanh(z))
+        parts.append(h.reshape(-1, n, h.shape[-1]).detach())
+        out = self.head(torch.cat(parts, -1))
+        loc, raw = out.chunk(2, -1)
+        scale = nn.functional.softplus(raw) + self.cfg.min_scale
+        return loc.reshape(*lead, n, -1), scale.reshape(*lead, n, -1)
+
+
+class CriticNet(nn.Module):
+    """(obs, h) -> value (..., N, 1); centralised (MAPPO) or per robot (IPPO)."""
+
+    def __init__(self, cfg: NetConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        per = cfg.obs_dim + cfg.h_dim
+        d = cfg.critic_hidden
+        if cfg.critic == "mappo":
+            self.net = _mlp([per * cfg.n_robots, d, d, cfg.n_robots])
+        else:
+            self.net = _mlp([per, d, d, 1])
+
+    def forward(self, obs: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
+        x = torch.cat([obs, h], -1)
+        if self.cfg.critic == "mappo":
+            lead = x.shape[:-2]
+            v = self.net(x.reshape(*lead, -1))
+            return v[..., None]
+        return self.net(x)
+
+
+def build(cfg: NetConfig):
+    """(actor, critic) as TorchRL modules: a ``ProbabilisticActor`` with a TanhNormal over the
+    action box [-1, 1]^3 (log-probabilities at ``("robot", "action_log_prob")``) and a
+    ``TensorDictModule`` critic."""
+    from tensordict.nn import TensorDictModule
+    from torchrl.modules import ProbabilisticActor, TanhNormal
+
+    obs, h = (GROUP, "observation"), (GROUP, "h")
+    actor_td = TensorDictModule(ActorNet(cfg), in_keys=[obs, h],
+                                out_keys=[(GROUP, "loc"), (GROUP, "scale")])
+    actor = ProbabilisticActor(
+        actor_td,
+        in_keys=[(GROUP, "loc"), (GROUP, "scale")],
+        out_keys=[(GROUP, "action")],
+        distribution_class=TanhNormal,
+        distribution_kwargs={"low": -1.0, "high": 1.0},
+        return_log_prob=True,
+        log_prob_key=(GROUP, "action_log_prob"),
+    )
+    critic = TensorDictModule(CriticNet(cfg), in_keys=[obs, h],
+                              out_keys=[(GROUP, "state_value")])
+    return actor, critic

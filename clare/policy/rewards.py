@@ -1,0 +1,149 @@
+"""Sub-task rewards from automaton progress: one rule, written once (thesis 4.3).
+
+A scenario declares, next to its layout, a *cost-to-go* per sub-task (automaton state name) and
+robot: the distance to the object the state's skill moves to or holds around
+(``EventScenario.subtask_cost``). Everything else is generic and lives here, so a new task file
+over an existing scenario needs no new reward code:
+
+* progress is measured on the automaton: ``d(q)``, the number of steps from state q to an
+  accepting state (:func:`distance_to_accept`);
+* reward of robot i for one step from world s to s' while the team's segment works on sub-task
+  ``k``::
+
+      r_i = w (c_k,i(s) - gamma c_k,i(s'))          potential-based shaping, Phi = -c (Ng 1999)
+            + B [some robot's d(q) decreased]       the automaton left the state forward
+            - P [some robot's d(q) increased]       it regressed
+            + S [world success in an accepting state]
+            - a |u_i|^2 - k (collisions of robot i)
+
+The forward / regress terms are team terms (team events move a connected component together).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from clare.automata.automaton import Automaton
+from clare.errors import SimulationError
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Weights of the sub-task reward (module docstring)."""
+
+    shaping: float = 2.0
+    gamma: float = 0.99
+    progress_bonus: float = 3.0
+    regress_penalty: float = 3.0
+    success_bonus: float = 3.0
+    action_cost: float = 0.005
+    collision_cost: float = 0.02
+    #: only the success bonus (the vanilla single-stage baseline, thesis figure 4.14)
+    sparse: bool = False
+
+
+def distance_to_accept(automaton: Automaton) -> np.ndarray:
+    """``d[q]``: fewest steps from state q to an accepting state (``num_states`` where none is
+    reachable), by breadth-first search backwards over the explicit transition table."""
+    n = automaton.num_states
+    table = np.asarray(automaton.table)
+    preds: list[set[int]] = [set() for _ in range(n)]
+    for q in range(n):
+        for t in table[q]:
+            preds[int(t)].add(q)
+    d = np.full(n, n, dtype=np.int64)
+    todo: deque[int] = deque()
+    for q in automaton.accepting:
+        d[q] = 0
+        todo.append(q)
+    while todo:
+        q = todo.popleft()
+        for p in preds[q]:
+            if d[p] > d[q] + 1:
+                d[p] = d[q] + 1
+                todo.append(p)
+    return d
+
+
+def shortest_word(automaton: Automaton, target: int) -> list[frozenset[str]]:
+    """A shortest word from the initial state to ``target`` (each step the set of true events),
+    over the alphabet's class representatives; SimulationError when it is unreachable."""
+    table = np.asarray(automaton.table)
+    reps = automaton.alphabet.representatives
+    prev: dict[int, tuple[int, int] | None] = {automaton.initial: None}
+    todo = deque([automaton.initial])
+    while todo:
+        q = todo.popleft()
+        if q == target:
+            break
+        for c, t in enumerate(table[q]):
+            t = int(t)
+            if t not in prev:
+                prev[t] = (q, c)
+                todo.append(t)
+    if target not in prev:
+        raise SimulationError(f"state {automaton.states[target].name!r} of task "
+                              f"{automaton.name!r} is unreachable")
+    word = []
+    q = target
+    while prev[q] is not None:
+        p, c = prev[q]
+        word.append(reps[c])
+        q = p
+    return word[::-1]
+
+
+def subtask_costs(scenario, names: tuple[str, ...], which: torch.Tensor) -> torch.Tensor:
+    """(envs, robots) cost-to-go, environment e on sub-task ``names[which[e]]``."""
+    out = torch.zeros(scenario.world.batch_dim, scenario.n_robots, device=scenario.world.device)
+    for k, name in enumerate(names):
+        mask = which == k
+        if bool(mask.any()):
+            out = torch.where(mask[:, None], scenario.subtask_cost(name), out)
+    return out
+
+
+def collisions(pos: torch.Tensor, radius: float) -> torch.Tensor:
+    """(envs, robots) number of other robots overlapping each robot (centres < 2 radius)."""
+    d = torch.cdist(pos, pos)
+    eye = torch.eye(pos.shape[1], dtype=torch.bool, device=pos.device)
+    return ((d < 2 * radius) & ~eye).sum(-1).float()
+
+
+@dataclass(frozen=True)
+class StepReward:
+    """One step's rewards and the automaton's verdict per environment."""
+
+    reward: torch.Tensor  # (envs, robots)
+    forward: torch.Tensor  # (envs,) some robot's automaton moved closer to acceptance
+    regress: torch.Tensor  # (envs,) some robot's moved away from it
+    changed: torch.Tensor  # (envs,) some robot's state changed
+
+
+def subtask_reward(config: RewardConfig, dist: np.ndarray | torch.Tensor, q_prev: torch.Tensor,
+                   q_now: torch.Tensor, cost_prev: torch.Tensor, cost_now: torch.Tensor,
+                   success: torch.Tensor, actions: torch.Tensor,
+                   pos: torch.Tensor, robot_radius: float) -> StepReward:
+    """The rule of the module docstring. ``q_*`` (envs, robots) state indices, ``dist`` the
+    automaton's :func:`distance_to_accept`, ``success`` (envs,) the world's goal condition with
+    every robot in an accepting state."""
+    d = torch.as_tensor(np.asarray(dist), device=q_now.device)
+    d_prev, d_now = d[q_prev], d[q_now]
+    forward = (d_now < d_prev).any(-1)
+    regress = (d_now > d_prev).any(-1)
+    changed = (q_now != q_prev).any(-1)
+    c = config
+    if c.sparse:
+        r = c.success_bonus * success.float()[:, None].expand_as(cost_now).clone()
+        return StepReward(r, forward, regress, changed)
+    r = c.shaping * (cost_prev - c.gamma * cost_now)
+    team = c.progress_bonus * forward.float() - c.regress_penalty * regress.float()
+    team = team + c.success_bonus * success.float()
+    r = r + team[:, None]
+    r = r - c.action_cost * (actions[..., :2] ** 2).sum(-1)
+    r = r - c.collision_cost * collisions(pos, robot_radius)
+    return StepReward(r, forward, regress, changed)
