@@ -2,7 +2,7 @@
 
     clare train-policy SCENARIO --task T... --tracker MODEL_DIR -o DIR
         [--budget S] [--frames N] [--iterations N] [--device cpu|cuda] [--seed N]
-        [--envs N] [--critic mappo|ippo] [--resume]
+        [--envs N] [--critic mappo|ippo] [--baseline vanilla|shaped] [--resume]
 
 Sub-task segments of every (task, sub-task) pair, TorchRL ClipPPOLoss + GAE
 (:mod:`clare.policy.ppo`); a progress bar (frames, reward, sub-task success, frames/s, ETA);
@@ -40,10 +40,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="parallel worlds per task (default 64)")
     parser.add_argument("--steps", type=int, default=32, metavar="N",
                         help="steps per world per iteration (default 32)")
-    parser.add_argument("--horizon", type=int, default=120, metavar="STEPS",
-                        help="segment horizon (default 120)")
+    parser.add_argument("--horizon", type=int, default=None, metavar="STEPS",
+                        help="segment horizon (default 100; a baseline's episodes: the "
+                             "scenario's horizon)")
+    parser.add_argument("--epochs", type=int, default=10, metavar="N",
+                        help="PPO epochs per iteration (default 10)")
+    parser.add_argument("--minibatch", type=int, default=2048, metavar="N",
+                        help="(world, step) samples per minibatch (default 2048)")
     parser.add_argument("--critic", choices=("mappo", "ippo"), default="mappo")
     parser.add_argument("--lr", type=float, default=3e-4)
+    parser.add_argument("--baseline", choices=("vanilla", "shaped"), default=None,
+                        help="train a single-stage baseline of thesis figure 4.14 instead: "
+                             "whole-task episodes, the task sentence's embedding in place of "
+                             "h; vanilla: rewarded only at the goals; shaped: the sub-task "
+                             "rewards of the robots' progress")
     parser.add_argument("--resume", action="store_true",
                         help="continue the run checkpointed in DIR")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -57,11 +67,15 @@ def run(args: argparse.Namespace) -> int:
     from clare.policy.tracking import load_tracker
 
     scenario_class(args.scenario)
+    args.horizon_given = args.horizon is not None
+    if args.horizon is None:
+        args.horizon = 100
     if args.budget is None and args.frames is None and args.iterations is None:
         raise UsageError("give --budget, --frames or --iterations")
     for flag, v in (("--budget", args.budget), ("--frames", args.frames),
                     ("--iterations", args.iterations), ("--envs", args.envs),
-                    ("--steps", args.steps), ("--horizon", args.horizon)):
+                    ("--steps", args.steps), ("--horizon", args.horizon),
+                    ("--epochs", args.epochs), ("--minibatch", args.minibatch)):
         if v is not None and v <= 0:
             raise UsageError(f"{flag} must be > 0, got {v}")
     out = Path(args.output)
@@ -71,12 +85,25 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"{out} already holds a policy", hint="use --resume or a new -o")
     automata = [_load_task(t) for t in args.task]
     tracker = load_tracker(args.tracker)
-    env_cfg = EnvConfig(args.scenario, robots=args.robots, n_envs=args.envs,
-                        horizon=args.horizon)
-    ppo = PPOConfig(steps=args.steps, lr=args.lr, iterations=args.iterations,
+    from clare.policy.rewards import RewardConfig
+
+    reward = None
+    if args.baseline:
+        from clare.policy.scenarios import scenario_class as _cls
+
+        horizon = args.horizon if args.horizon_given else _cls(args.scenario).HORIZON
+        env_cfg = EnvConfig(args.scenario, robots=args.robots, n_envs=args.envs,
+                            horizon=horizon, mode="full", conditioning="sentence")
+        reward = RewardConfig(sparse=args.baseline == "vanilla")
+    else:
+        env_cfg = EnvConfig(args.scenario, robots=args.robots, n_envs=args.envs,
+                            horizon=args.horizon)
+    ppo = PPOConfig(steps=args.steps, lr=args.lr, epochs=args.epochs, minibatch=args.minibatch,
+                    iterations=args.iterations,
                     frames=args.frames, budget_s=args.budget, seed=args.seed,
                     device=args.device)
     result = train(automata, tracker, out, env_cfg, ppo, net_overrides={"critic": args.critic},
+                   reward=reward,
                    resume=args.resume, progress=not args.quiet, tracker_dir=args.tracker)
     last = result.curve[-1] if result.curve else {}
     print(f"trained {result.iterations} iterations, {result.frames} frames in "

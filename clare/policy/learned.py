@@ -93,6 +93,10 @@ class LearnedSkills:
                 f"the policy reads {policy.config.obs_dim}-d observations, scenario "
                 f"{scenario.NAME!r} gives {obs.shape[-1]}-d")
 
+    @property
+    def sentence(self) -> bool:
+        return self.policy.meta.get("env", {}).get("conditioning") == "sentence"
+
     def reset(self) -> None:
         """Nothing to reset (the policy is memoryless; h lives in the automaton layer)."""
 
@@ -103,7 +107,7 @@ class LearnedSkills:
         obs = torch.stack([sc.observation(r) for r in sc.robots], dim=1)
         h = getattr(self.layer, "h", None)
         table = self.policy.htab[self.task]
-        if h is None:
+        if self.sentence or h is None:  # a baseline reads the sentence, never the tracker
             h = table[q.clamp(min=0)]
         else:
             h = h.reshape(b, n, -1)

@@ -26,7 +26,7 @@ import csv
 import math
 import random
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -143,7 +143,7 @@ class Trainer:
 
         self.ppo = ppo
         self.env_cfg = env_cfg
-        self.reward_cfg = reward or RewardConfig(gamma=ppo.gamma)
+        self.reward_cfg = reward or RewardConfig()
         self.device = torch.device(ppo.device)
         if self.device.type == "cuda" and not torch.cuda.is_available():
             raise SimulationError("--device cuda: no CUDA device is available")
@@ -408,4 +408,4 @@ def train(automata, tracker, out: Path, env_cfg: EnvConfig, ppo: PPOConfig,
                        if resume else trainer.wall_s, trainer.curve)
 
 
-__all__ = ["PPOConfig", "Trainer", "TrainResult", "train", "write_curve", "replace"]
+__all__ = ["PPOConfig", "Trainer", "TrainResult", "train", "write_curve"]

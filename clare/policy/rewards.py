@@ -10,7 +10,8 @@ over an existing scenario needs no new reward code:
 * reward of robot i for one step from world s to s' while the team's segment works on sub-task
   ``k``::
 
-      r_i = w (c_k,i(s) - gamma c_k,i(s'))          potential-based shaping, Phi = -c (Ng 1999)
+      r_i = w (c_k,i(s) - gamma c_k,i(s'))          potential-based shaping, Phi = -c (Ng 1999;
+                                                    gamma = 1 by default, see RewardConfig)
             + B [some robot's d(q) decreased]       the automaton left the state forward
             - P [some robot's d(q) increased]       it regressed
             + S [world success in an accepting state]
@@ -36,7 +37,12 @@ class RewardConfig:
     """Weights of the sub-task reward (module docstring)."""
 
     shaping: float = 2.0
-    gamma: float = 0.99
+    #: discount of the shaping term. 1 (the plain distance difference, as VMAS's own
+    #: navigation reward): with gamma < 1 a robot idling far away earns (1 - gamma) c per
+    #: step, and a segment that terminates forfeits that stream, which cancels most of the
+    #: progress bonus (a 160k-frame pilot on four flags with 0.99 showed no rise in reward;
+    #: other settings differed too, so the cause was not isolated).
+    gamma: float = 1.0
     progress_bonus: float = 3.0
     regress_penalty: float = 3.0
     success_bonus: float = 3.0

@@ -1,0 +1,317 @@
+"""The learned policy (clare.policy.network, rl_env, ppo, checkpoint, learned) on tiny sizes:
+shapes, PPO lowering its loss, checkpoints that reload bit for bit and fail clearly, the NaN
+guard, and the two commands. A four-flags tracker with the hashing encoder is distilled once
+(seconds; its accuracy does not matter here, the exact DFA pays the rewards)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+from handmade import TASKS, task
+
+from clare.cli import main
+from clare.errors import SerializationError, SimulationError
+from clare.policy.learned import LearnedPolicy
+from clare.policy.network import NetConfig, build, radius_graph
+from clare.policy.ppo import PPOConfig, Trainer, train
+from clare.policy.rl_env import EnvConfig, SubtaskEnv
+
+COLOURS = ("red", "green", "blue", "purple")
+NET = {"hidden": 16, "heads": 2, "critic_hidden": 32}
+
+
+@pytest.fixture(scope="module")
+def tracker_dir(tmp_path_factory):
+    from clare.distill.dataset import DataConfig
+    from clare.distill.runner import distill
+    from clare.distill.train import TrainConfig
+    from clare.distill.walks import WalkConfig
+
+    out = tmp_path_factory.mktemp("tiny-ff")
+    distill([task(f"four_flags_{c}") for c in COLOURS], out, encoder="hash-32",
+            data=DataConfig(walks=WalkConfig(walks=60, max_length=6, long=0.0), val_walks=10),
+            train=TrainConfig(max_steps=10, batch_size=16, decoder_hidden=16, eval_every=10,
+                              patience=1),
+            cache_dir=out / "cache", progress=False)
+    return out
+
+
+@pytest.fixture(scope="module")
+def tracker(tracker_dir):
+    from clare.distill.tracker import Tracker
+
+    return Tracker.load(tracker_dir, cache_dir=tracker_dir / "cache")
+
+
+@pytest.fixture(scope="module")
+def tasks():
+    return [task(f"four_flags_{c}") for c in COLOURS]
+
+
+def _ppo(**kw):
+    base = dict(steps=6, epochs=2, minibatch=64, iterations=1, seed=0)
+    base.update(kw)
+    return PPOConfig(**base)
+
+
+ENV = EnvConfig("four_flags", robots=3, n_envs=2, horizon=20)
+
+
+def test_radius_graph_has_self_loops_and_respects_the_radius():
+    pos = torch.tensor([[[0.0, 0.0], [0.3, 0.0], [1.0, 0.0]]])
+    edges = {tuple(e) for e in radius_graph(pos, 0.5).T.tolist()}
+    assert {(0, 0), (1, 1), (2, 2), (0, 1), (1, 0)} == edges
+    two = torch.cat([pos, pos])  # a second environment: node ids offset by 3, no cross edges
+    edges = radius_graph(two, 0.5)
+    assert edges.shape[1] == 10 and ((edges[0] >= 3) == (edges[1] >= 3)).all()
+
+
+def test_actor_and_critic_shapes_and_the_centralised_critic():
+    from tensordict import TensorDict
+
+    def td():
+        return TensorDict({"robot": TensorDict(
+            {"observation": obs.clone(), "h": torch.randn(4, 3, 8, generator=g)},
+            batch_size=[4, 3])}, batch_size=[4])
+
+    g = torch.Generator().manual_seed(0)
+    obs = torch.randn(4, 3, 28, generator=g)
+    for critic in ("mappo", "ippo"):
+        torch.manual_seed(0)
+        actor, crit = build(NetConfig(obs_dim=28, h_dim=8, critic=critic, **NET))
+        g.manual_seed(1)
+        out = actor(td())
+        a = out["robot", "action"]
+        assert a.shape == (4, 3, 3) and (a.abs() <= 1).all()
+        assert out["robot", "action_log_prob"].shape == (4, 3)
+        g.manual_seed(1)
+        t1 = td()
+        v1 = crit(t1)["robot", "state_value"]
+        assert v1.shape == (4, 3, 1)
+        g.manual_seed(1)
+        t2 = td()
+        t2["robot", "observation"][:, 2] += 1.0  # change robot 2 only
+        v2 = crit(t2)["robot", "state_value"]
+        moved = not torch.allclose(v1[:, 0], v2[:, 0])
+        assert moved == (critic == "mappo")  # robot 0's value reads robot 2 only in MAPPO
+
+
+def test_actor_detaches_the_tracker_state():
+    from clare.policy.network import ActorNet
+
+    net = ActorNet(NetConfig(obs_dim=5, h_dim=4, **NET))
+    h = torch.randn(2, 3, 4, requires_grad=True)
+    loc, scale = net(torch.randn(2, 3, 5), h)
+    (loc.sum() + scale.sum()).backward()
+    assert h.grad is None and (scale > 0).all()
+
+
+def test_env_steps_segments_with_h_and_rewards(tracker, tasks):
+    env = SubtaskEnv(ENV, tasks, tracker, seed=0)
+    out = env.reset()
+    w = 2 * len(tasks)
+    assert out["observation"].shape == (w, 3, 28)
+    assert out["h"].shape == (w, 3, tracker.dim)
+    for _ in range(3):
+        out = env.step(torch.zeros(w, 3, 3))
+    assert out["reward"].shape == (w, 3) and torch.isfinite(out["reward"]).all()
+    assert out["terminated"].shape == (w,) and out["truncated"].dtype == torch.bool
+
+
+def test_env_pays_the_bonus_when_the_segment_sub_task_is_done(tracker, tasks):
+    """A robot put on its task's flag in a flag-finding segment: the automaton moves forward,
+    the segment terminates as a success and that step pays more than an idle step."""
+    env = SubtaskEnv(ENV, tasks, tracker, seed=3)
+    env.reset()
+    w = env.worlds[0]  # the red task's worlds
+
+    def fresh_red_segments():
+        w.env.reset(return_observations=False)  # the initial layout: nobody by a flag
+        w.which[:] = 0
+        w.q[:] = 0
+        w.t[:] = 0
+
+    fresh_red_segments()
+    w.cost = w.sc.subtask_cost("red")
+    idle = env.step(torch.zeros(env.n_worlds, 3, 3))
+    fresh_red_segments()
+    robot = w.sc.robots[0]
+    robot.set_pos(w.sc.flags.pos[:, 0].clone(), batch_index=None)
+    w.sc._compute_events()
+    w.cost = w.sc.subtask_cost("red")
+    done = env.step(torch.zeros(env.n_worlds, 3, 3))
+    b = ENV.n_envs
+    assert not idle["terminated"][:b].any()
+    assert done["terminated"][:b].all() and done["success"][:b].all()
+    assert (done["reward"][:b].mean(-1) > idle["reward"][:b].mean(-1) + 1.0).all()
+
+
+def test_tiny_ppo_lowers_the_loss(tracker, tasks):
+    trainer = Trainer(tasks, tracker, ENV, _ppo(lr=3e-3), net_overrides=NET)
+    data, _, _ = trainer.collect()
+    with torch.no_grad():
+        trainer.loss.value_estimator(data, params=trainer.loss.critic_network_params,
+                                     target_params=trainer.loss.target_critic_network_params)
+    flat = data.reshape(-1)
+
+    def total():
+        p = trainer.loss(flat)
+        return p["loss_objective"] + p["loss_critic"] + p["loss_entropy"]
+
+    before = float(total())
+    for _ in range(30):
+        trainer.opt.zero_grad()
+        total().backward()
+        trainer.opt.step()
+    assert float(total()) < before - 0.1 * abs(before)
+
+
+def test_same_seed_same_weights_other_seed_other_weights(tracker, tasks, tmp_path):
+    def run(seed, name):
+        r = train(tasks, tracker, tmp_path / name, ENV, _ppo(iterations=2, seed=seed),
+                  net_overrides=NET, progress=False)
+        return LearnedPolicy.load(r.directory).actor.state_dict()
+
+    a, b, c = run(0, "a"), run(0, "b"), run(1, "c")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert not all(torch.equal(a[k], c[k]) for k in a)
+
+
+@pytest.fixture(scope="module")
+def saved(tracker, tasks, tmp_path_factory):
+    out = tmp_path_factory.mktemp("policy")
+    trainer = Trainer(tasks, tracker, ENV, _ppo(), net_overrides=NET, out=out)
+    trainer.iterate()
+    trainer.save(out)
+    return trainer, out
+
+
+def test_saved_policy_reloads_bit_for_bit(saved):
+    trainer, out = saved
+    policy = LearnedPolicy.load(out)
+    net = trainer.actor.module[0].module
+    for k, v in net.state_dict().items():
+        assert torch.equal(v, policy.actor.state_dict()[k]), k
+    obs, h = torch.randn(5, 3, 28), torch.randn(5, 3, trainer.env.h_dim)
+    with torch.no_grad():
+        assert torch.equal(torch.tanh(net(obs, h)[0]), policy.act(obs, h))
+    for k, t in enumerate(trainer.env.htab):
+        assert torch.equal(t, policy.htab[k])
+    rows = (out / "curve.csv").read_text().splitlines()
+    assert rows[0].startswith("iteration,frames") and len(rows) == 2
+    assert (out / "curve.png").stat().st_size > 0
+
+
+def test_resume_restores_weights_optimiser_and_counters(saved, tracker, tasks):
+    trainer, out = saved
+    again = Trainer(tasks, tracker, ENV, _ppo(), net_overrides=NET, out=out)
+    again.resume(out)
+    assert again.iteration == trainer.iteration and again.frames == trainer.frames
+    for p, q in zip(trainer.loss.parameters(), again.loss.parameters(), strict=True):
+        assert torch.equal(p, q)
+    s1, s2 = trainer.opt.state_dict()["state"], again.opt.state_dict()["state"]
+    assert s1.keys() == s2.keys()
+    assert all(torch.equal(s1[k]["exp_avg"], s2[k]["exp_avg"]) for k in s1)
+
+
+def _copy(src: Path, dst: Path) -> Path:
+    import shutil
+
+    shutil.copytree(src, dst)
+    return dst
+
+
+def test_corrupted_weights_give_an_error_naming_the_file(saved, tmp_path):
+    _, out = saved
+    bad = _copy(out, tmp_path / "bad")
+    (bad / "policy.safetensors").write_bytes(b"not a safetensors file")
+    with pytest.raises(SerializationError, match="policy.safetensors"):
+        LearnedPolicy.load(bad)
+
+
+def test_bad_metadata_gives_an_error_naming_the_file(saved, tmp_path):
+    _, out = saved
+    bad = _copy(out, tmp_path / "json")
+    (bad / "policy.json").write_text("{ truncated")
+    with pytest.raises(SerializationError, match="policy.json"):
+        LearnedPolicy.load(bad)
+    with pytest.raises(SerializationError, match="no policy directory"):
+        LearnedPolicy.load(tmp_path / "nowhere")
+
+
+def test_mismatched_checkpoint_gives_an_error_naming_the_file(saved, tmp_path):
+    _, out = saved
+    bad = _copy(out, tmp_path / "mismatch")
+    meta = json.loads((bad / "policy.json").read_text())
+    meta["net"]["hidden"] = 32  # weights are for 16
+    (bad / "policy.json").write_text(json.dumps(meta))
+    with pytest.raises(SerializationError, match=r"policy\.safetensors.*do not match"):
+        LearnedPolicy.load(bad)
+
+
+def test_nan_guard_stops_before_the_simulator(tracker, tasks):
+    trainer = Trainer(tasks, tracker, ENV, _ppo(), net_overrides=NET)
+    with torch.no_grad():
+        for p in trainer.actor.parameters():
+            p.fill_(float("nan"))
+    calls = []
+    for w in trainer.env.worlds:
+        real = w.env.step
+        w.env.step = lambda a, real=real: calls.append(1) or real(a)
+    trainer.obs = trainer.env.reset()
+    with pytest.raises(SimulationError, match="non-finite action"):
+        trainer.collect()
+    assert calls == []
+    with pytest.raises(SimulationError, match="NaN guard"):
+        trainer.env.step(torch.full((trainer.env.n_worlds, 3, 3), float("nan")))
+    assert calls == []
+
+
+def test_train_policy_and_simulate_with_it(tracker_dir, tmp_path, capsys):
+    out = tmp_path / "pol"
+    files = [str(TASKS / f"four_flags_{c}.clare") for c in COLOURS]
+    code = main(["train-policy", "four_flags", "--task", *files, "--tracker", str(tracker_dir),
+                 "-o", str(out), "--iterations", "1", "--envs", "2", "--steps", "4", "--quiet"])
+    assert code == 0, capsys.readouterr().err
+    assert "trained 1 iterations" in capsys.readouterr().out
+    for name in ("policy.safetensors", "policy.json", "train_state.safetensors", "curve.csv",
+                 "curve.png"):
+        assert (out / name).is_file(), name
+    # a second run into the same directory without --resume is refused (exit 2)
+    code = main(["train-policy", "four_flags", "--task", *files, "--tracker", str(tracker_dir),
+                 "-o", str(out), "--iterations", "1", "--quiet"])
+    assert code == 2 and "--resume" in capsys.readouterr().err
+    code = main(["train-policy", "four_flags", "--task", *files, "--tracker", str(tracker_dir),
+                 "-o", str(out), "--iterations", "2", "--envs", "2", "--steps", "4", "--quiet",
+                 "--resume"])
+    assert code == 0 and "trained 2 iterations" in capsys.readouterr().out
+    red = str(TASKS / "four_flags_red.clare")
+    for layer in (["--tracker", str(tracker_dir)], ["--dfa"]):
+        code = main(["simulate", "four_flags", "--task", red, *layer, "--policy", str(out),
+                     "--episodes", "3", "--horizon", "10", "--json"])
+        assert code == 0
+        res = json.loads(capsys.readouterr().out)
+        assert res["skills"] == "learned" and res["episodes"] == 3
+        assert set(res["milestones"]) == {"correct_flag_found", "flag_on_switch",
+                                          "team_at_goals"}
+
+
+def test_simulate_policy_errors_are_clear(saved, tmp_path, capsys):
+    _, out = saved
+    red = str(TASKS / "four_flags_red.clare")
+    code = main(["simulate", "four_flags", "--task", red, "--skills", "learned",
+                 "--episodes", "1"])
+    assert code == 2 and "--policy" in capsys.readouterr().err
+    bad = _copy(out, tmp_path / "bad")
+    (bad / "policy.safetensors").write_bytes(b"\x00" * 10)
+    code = main(["simulate", "four_flags", "--task", red, "--policy", str(bad),
+                 "--episodes", "1"])
+    err = capsys.readouterr().err
+    assert code == 1 and "policy.safetensors" in err and "Traceback" not in err
+    ht = str(TASKS / "hit_the_switch.clare")
+    code = main(["simulate", "hit_the_switch", "--task", ht, "--policy", str(out),
+                 "--episodes", "1"])
+    assert code == 1 and "four_flags" in capsys.readouterr().err

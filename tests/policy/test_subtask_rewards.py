@@ -1,0 +1,120 @@
+"""Observations, sub-task costs and the one reward rule (clare.policy.rewards), every scenario."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from handmade import task
+
+from clare.policy.rewards import (
+    RewardConfig,
+    distance_to_accept,
+    shortest_word,
+    subtask_reward,
+)
+from clare.policy.runner import make_scenario_env
+from clare.policy.scenarios import NAMES
+from clare.policy.team_events import TeamEvents
+
+TASK_OF = {
+    "flag_return": "flag_return",
+    "flag_defend": "flag_defend",
+    "hit_the_switch": "hit_the_switch",
+    "four_flags": "four_flags_red",
+}
+#: documented per-robot observation sizes (see each scenario's ``observation`` docstring)
+OBS_DIM = {"four_flags": 28, "hit_the_switch": 12, "flag_return": 15, "flag_defend": 15}
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_observation_and_subtask_cost_shapes(name):
+    env = make_scenario_env(name, n_envs=4, robots=3, seed=2, options={})
+    sc = env.scenario
+    sc.configure_task(task(TASK_OF[name]))
+    env.reset()
+    for _ in range(3):
+        env.step([torch.rand(4, 3) * 2 - 1 for _ in range(3)])
+    obs = torch.stack([sc.observation(r) for r in sc.robots], 1)
+    assert obs.shape == (4, 3, OBS_DIM[name]) and torch.isfinite(obs).all()
+    # positions first: the graph's pos
+    assert torch.equal(obs[..., :2], sc.robot_pos())
+    a = task(TASK_OF[name])
+    assert {s.name for s in a.states} <= set(sc.subtask_names())
+    for s in sc.subtask_names():
+        c = sc.subtask_cost(s)
+        assert c.shape == (4, 3) and torch.isfinite(c).all() and (c >= 0).all()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_prepared_subtask_is_live(name):
+    """After ``prepare_subtask(s)``, one step of every robot's DFA from s on the world's team
+    events never moves away from acceptance: the sub-task is live in that world."""
+    a = task(TASK_OF[name])
+    dist = distance_to_accept(a)
+    for q, state in enumerate(a.states):
+        env = make_scenario_env(name, n_envs=8, robots=3, seed=q, options={"drop_prob": 0.0})
+        sc = env.scenario
+        sc.configure_task(a)
+        env.reset()
+        sc.prepare_subtask(state.name, torch.ones(8, dtype=torch.bool))
+        team = TeamEvents.build(sc.EVENTS, sc.TEAM_EVENTS, sc.COMM_RADIUS)
+        ev = team(sc.events(), sc.robot_pos()).reshape(24, -1).numpy()
+        cols = [sc.EVENTS.index(e) for e in a.events]
+        nxt = a.batch_step(np.full(24, q), ev[:, cols])
+        assert (dist[nxt] <= dist[q]).all(), (state.name, a.names(nxt))
+
+
+def test_distance_to_accept_and_shortest_words():
+    a = task("four_flags_red")
+    assert distance_to_accept(a).tolist() == [2, 1, 0]
+    for q in range(3):
+        word = shortest_word(a, q)
+        assert len(word) == distance_to_accept(a)[0] - distance_to_accept(a)[q]
+        assert a.run(word)[-1] == q
+    assert [sorted(s) for s in shortest_word(a, 1)] == [["found_red"]]
+    d = distance_to_accept(task("flag_defend"))
+    assert d.tolist() == [1, 0, 0]
+
+
+def _reward(q_prev, q_now, cost_prev=1.0, cost_now=1.0, success=False):
+    dist = distance_to_accept(task("four_flags_red"))
+    cfg = RewardConfig()
+    q_prev = torch.tensor([q_prev])
+    q_now = torch.tensor([q_now])
+    return subtask_reward(cfg, dist, q_prev, q_now, torch.full((1, 3), cost_prev),
+                          torch.full((1, 3), cost_now), torch.tensor([success]),
+                          torch.zeros(1, 3, 3), torch.tensor([[[0, 0], [1, 0], [0, 1]]]).float(),
+                          0.05)
+
+
+def test_reward_rises_when_the_automaton_progresses_and_falls_when_it_regresses():
+    same = _reward([1, 1, 1], [1, 1, 1])
+    fwd = _reward([1, 1, 1], [2, 1, 1])
+    back = _reward([1, 1, 1], [0, 1, 1])
+    assert (fwd.reward > same.reward).all() and (back.reward < same.reward).all()
+    assert bool(fwd.forward) and not bool(fwd.regress)
+    assert bool(back.regress) and not bool(back.forward)
+    assert not bool(same.changed) and bool(fwd.changed)
+
+
+def test_shaping_rewards_getting_closer_and_success():
+    closer = _reward([1, 1, 1], [1, 1, 1], cost_prev=1.0, cost_now=0.9)
+    further = _reward([1, 1, 1], [1, 1, 1], cost_prev=1.0, cost_now=1.1)
+    assert (closer.reward > further.reward).all()
+    won = _reward([2, 2, 2], [2, 2, 2], success=True)
+    idle = _reward([2, 2, 2], [2, 2, 2])
+    assert (won.reward > idle.reward).all()
+
+
+def test_sparse_reward_pays_only_success():
+    dist = distance_to_accept(task("four_flags_red"))
+    cfg = RewardConfig(sparse=True)
+    args = dict(cost_prev=torch.ones(1, 3), cost_now=torch.zeros(1, 3),
+                actions=torch.ones(1, 3, 3), pos=torch.zeros(1, 3, 2), robot_radius=0.05)
+    r = subtask_reward(cfg, dist, torch.tensor([[0, 0, 0]]), torch.tensor([[1, 1, 1]]),
+                       success=torch.tensor([False]), **args)
+    assert (r.reward == 0).all()
+    r = subtask_reward(cfg, dist, torch.tensor([[2, 2, 2]]), torch.tensor([[2, 2, 2]]),
+                       success=torch.tensor([True]), **args)
+    assert (r.reward > 0).all()
