@@ -262,7 +262,7 @@ def test_nan_guard_stops_before_the_simulator(tracker, tasks):
         real = w.env.step
         w.env.step = lambda a, real=real: calls.append(1) or real(a)
     trainer.obs = trainer.env.reset()
-    with pytest.raises(SimulationError, match="non-finite action"):
+    with pytest.raises(SimulationError, match="training stopped"):
         trainer.collect()
     assert calls == []
     with pytest.raises(SimulationError, match="NaN guard"):
