@@ -88,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tracker", required=True)
     p.add_argument("--policy", action="append", required=True, metavar="NAME=DIR")
     p.add_argument("--dfa", action="append", default=[], metavar="NAME")
+    p.add_argument("--dfa-only", action="store_true",
+                   help="run only the --dfa evaluations (e.g. in a second process)")
     p.add_argument("--episodes", type=int, default=500)
     p.add_argument("--batch", type=int, default=250)
     p.add_argument("--seed", type=int, default=1000)
@@ -99,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     tracker = load_tracker(args.tracker)
     dirs = dict(item.split("=", 1) for item in args.policy)
     results: dict[str, dict] = {}
-    for name, d in dirs.items():
+    for name, d in ({} if args.dfa_only else dirs).items():
         print(f"{name} ({d}), tracker:", flush=True)
         results[name] = evaluate(d, tracker, args.episodes, args.batch, False, args.seed)
     for name in args.dfa:

@@ -7,7 +7,8 @@ update; medians over iterations after a warm-up one)::
         --steps 100 --epochs 10 --minibatch 400 --iterations 4
 
 TorchRL side (its multi-agent PPO tutorial): ``VmasEnv("navigation")``, ``MultiAgentMLP`` 256x2
-actor (shared parameters) and centralised critic, ``Collector`` (0.15's SyncDataCollector), ``ClipPPOLoss``, GAE.
+actor (shared parameters) and centralised critic, ``Collector`` (0.15's SyncDataCollector),
+``ClipPPOLoss``, GAE.
 clare side: :class:`clare.policy.ppo.Trainer` (GATv2 actor, MAPPO critic, tracker-conditioned
 sub-task segments of the four four-flags tasks, worlds split evenly over the tasks). Both on one
 torch thread.

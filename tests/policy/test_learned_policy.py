@@ -315,3 +315,37 @@ def test_simulate_policy_errors_are_clear(saved, tmp_path, capsys):
     code = main(["simulate", "hit_the_switch", "--task", ht, "--policy", str(out),
                  "--episodes", "1"])
     assert code == 1 and "four_flags" in capsys.readouterr().err
+
+
+def test_single_stage_baseline_env_reads_the_sentence_and_pays_only_success(tracker, tasks):
+    from clare.policy.rewards import RewardConfig
+
+    cfg = EnvConfig("four_flags", robots=3, n_envs=2, horizon=5, mode="full",
+                    conditioning="sentence")
+    env = SubtaskEnv(cfg, tasks, tracker, RewardConfig(sparse=True), seed=0)
+    out = env.reset()
+    emb = tracker.embed([a.task for a in tasks])
+    assert torch.equal(out["h"], emb.repeat_interleave(2, 0)[:, None].expand(-1, 3, -1))
+    assert all((w.q == w.automaton.initial).all() for w in env.worlds)
+    for t in range(5):
+        out = env.step(torch.rand(env.n_worlds, 3, 3) * 2 - 1)
+        assert (out["reward"] == 0).all()  # nobody reaches the goals in 5 steps
+        # whole-task episodes: only the horizon ends them (as truncations), never a sub-task
+        assert not out["terminated"].any() and bool(out["truncated"].all()) == (t == 4)
+
+
+def test_train_policy_baseline_runs_and_simulates(tracker_dir, tmp_path, capsys):
+    out = tmp_path / "vanilla"
+    files = [str(TASKS / f"four_flags_{c}.clare") for c in COLOURS]
+    code = main(["train-policy", "four_flags", "--task", *files, "--tracker", str(tracker_dir),
+                 "-o", str(out), "--iterations", "1", "--envs", "2", "--steps", "4", "--quiet",
+                 "--baseline", "vanilla"])
+    assert code == 0, capsys.readouterr().err
+    meta = json.loads((out / "policy.json").read_text())
+    assert meta["env"]["mode"] == "full" and meta["env"]["conditioning"] == "sentence"
+    assert meta["reward"]["sparse"] and meta["env"]["horizon"] == 400
+    capsys.readouterr()
+    code = main(["simulate", "four_flags", "--task", str(TASKS / "four_flags_red.clare"),
+                 "--tracker", str(tracker_dir), "--policy", str(out), "--episodes", "2",
+                 "--horizon", "5", "--json"])
+    assert code == 0 and json.loads(capsys.readouterr().out)["skills"] == "learned"
