@@ -277,11 +277,11 @@ class SubtaskEnv:
             w.t = w.t + 1
             if self.cfg.mode == "subtask":
                 left = sr.forward | sr.regress
-                term = left | (world_ok & ~torch.tensor(sc.CONTINUING))
+                term = left | (world_ok & (not sc.CONTINUING))
                 trunc = ~term & (sr.changed | (w.t >= self.cfg.horizon))
                 ok = sr.forward | world_ok
             else:
-                term = world_ok & ~torch.tensor(sc.CONTINUING)
+                term = world_ok & (not sc.CONTINUING)
                 trunc = ~term & (w.t >= self.cfg.horizon)
                 ok = world_ok
             finals.append(self._obs(w))

@@ -349,3 +349,21 @@ def test_train_policy_baseline_runs_and_simulates(tracker_dir, tmp_path, capsys)
                  "--tracker", str(tracker_dir), "--policy", str(out), "--episodes", "2",
                  "--horizon", "5", "--json"])
     assert code == 0 and json.loads(capsys.readouterr().out)["skills"] == "learned"
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="needs a machine without CUDA")
+def test_cuda_without_a_gpu_is_a_clear_error(tracker_dir, tmp_path, capsys):
+    files = [str(TASKS / f"four_flags_{c}.clare") for c in COLOURS]
+    code = main(["train-policy", "four_flags", "--task", *files, "--tracker", str(tracker_dir),
+                 "-o", str(tmp_path / "p"), "--iterations", "1", "--envs", "2", "--quiet",
+                 "--device", "cuda"])
+    err = capsys.readouterr().err
+    assert code == 1 and "no CUDA device" in err and "Traceback" not in err
+
+
+def test_trainer_puts_networks_and_worlds_on_its_device(tracker, tasks):
+    trainer = Trainer(tasks, tracker, ENV, _ppo(device="cpu"), net_overrides=NET)
+    assert {p.device.type for p in trainer.loss.parameters()} == {"cpu"}
+    assert all(w.sc.world.device.type == "cpu" for w in trainer.env.worlds)
+    data, _, _ = trainer.collect()
+    assert data.device.type == "cpu" and data["next", "robot", "reward"].device.type == "cpu"
