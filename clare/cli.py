@@ -32,6 +32,7 @@ COMMANDS: dict[str, str] = {
     "pipeline": "pipeline",
     "simulate": "simulate",
     "train-policy": "train_policy",
+    "examples": "examples",
 }
 
 #: one-line help, kept here so ``clare --help`` imports no command module.
@@ -49,6 +50,7 @@ SUMMARIES: dict[str, str] = {
     "pipeline": "check, compile, distil and verify, and write a report",
     "simulate": "run a multi-robot scenario with automata in the loop",
     "train-policy": "train the learned sub-task policy with MAPPO (TorchRL)",
+    "examples": "copy the bundled example tasks, environments and transcripts into a directory",
 }
 
 
