@@ -396,9 +396,13 @@ def train(automata, tracker, out: Path, env_cfg: EnvConfig, ppo: PPOConfig,
                     break
                 row = trainer.iterate()
                 bar.update(trainer.env.n_worlds * ppo.steps)
-                bar.set_postfix(reward=f"{row['reward_mean']:.3f}",
-                                success=f"{row['segment_success']:.2f}",
-                                fps=f"{row['frames_per_s']:.0f}")
+                post = {"reward": f"{row['reward_mean']:.3f}",
+                        "success": f"{row['segment_success']:.2f}",
+                        "fps": f"{row['frames_per_s']:.0f}"}
+                if ppo.budget_s is not None:  # the ETA of a budgeted run
+                    left = ppo.budget_s - (time.perf_counter() - t_start)
+                    post["budget_left"] = f"{max(0.0, left):.0f}s"
+                bar.set_postfix(**post)
                 if trainer.iteration % ppo.save_every == 0:
                     trainer.save(out)
         finally:
