@@ -106,7 +106,9 @@ def run(args: argparse.Namespace) -> int:
                    reward=reward,
                    resume=args.resume, progress=not args.quiet, tracker_dir=args.tracker)
     last = result.curve[-1] if result.curve else {}
-    print(f"trained {result.iterations} iterations, {result.frames} frames in "
+    session = "" if result.session_frames == result.frames else \
+        f" ({result.session_frames} in this run)"
+    print(f"trained {result.iterations} iterations, {result.frames} frames{session} in "
           f"{result.wall_s:.0f} s ({result.frames_per_s:.0f} frames/s); last sub-task "
           f"success {last.get('segment_success', float('nan')):.3f}")
     print(f"  policy in {out}/policy.safetensors, curve in {out}/curve.png")

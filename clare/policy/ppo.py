@@ -82,15 +82,20 @@ class PPOConfig:
 
 @dataclass
 class TrainResult:
+    """``iterations`` and ``frames`` in total (a resumed run's included); ``session_frames``
+    and ``wall_s`` of this call only, so ``frames_per_s`` is this call's speed."""
+
     directory: Path
     iterations: int
     frames: int
     wall_s: float
     curve: list[dict] = field(default_factory=list)
+    session_frames: int | None = None
 
     @property
     def frames_per_s(self) -> float:
-        return self.frames / max(self.wall_s, 1e-9)
+        n = self.frames if self.session_frames is None else self.session_frames
+        return n / max(self.wall_s, 1e-9)
 
 
 def _task_info(automata) -> list[dict]:
@@ -381,6 +386,7 @@ def train(automata, tracker, out: Path, env_cfg: EnvConfig, ppo: PPOConfig,
         if resume:
             trainer.resume(out)
         start_wall = trainer.wall_s
+        start_frames = trainer.frames
         total = ppo.frames or (ppo.iterations * trainer.env.n_worlds * ppo.steps
                                if ppo.iterations else None)
         bar = tqdm(total=total, initial=trainer.frames, unit="frame", disable=not progress,
@@ -408,8 +414,8 @@ def train(automata, tracker, out: Path, env_cfg: EnvConfig, ppo: PPOConfig,
         finally:
             bar.close()
         trainer.save(out)
-    return TrainResult(out, trainer.iteration, trainer.frames, trainer.wall_s - start_wall
-                       if resume else trainer.wall_s, trainer.curve)
+    return TrainResult(out, trainer.iteration, trainer.frames, trainer.wall_s - start_wall,
+                       trainer.curve, session_frames=trainer.frames - start_frames)
 
 
 __all__ = ["PPOConfig", "Trainer", "TrainResult", "train", "write_curve"]

@@ -287,7 +287,9 @@ def test_train_policy_and_simulate_with_it(tracker_dir, tmp_path, capsys):
     code = main(["train-policy", "four_flags", "--task", *files, "--tracker", str(tracker_dir),
                  "-o", str(out), "--iterations", "2", "--envs", "2", "--steps", "4", "--quiet",
                  "--resume"])
-    assert code == 0 and "trained 2 iterations" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    # a resumed run reports its own frames (and speed), not the total's
+    assert code == 0 and "trained 2 iterations, 64 frames (32 in this run)" in printed
     red = str(TASKS / "four_flags_red.clare")
     for layer in (["--tracker", str(tracker_dir)], ["--dfa"]):
         code = main(["simulate", "four_flags", "--task", red, *layer, "--policy", str(out),
