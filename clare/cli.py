@@ -33,6 +33,7 @@ COMMANDS: dict[str, str] = {
     "simulate": "simulate",
     "train-policy": "train_policy",
     "examples": "examples",
+    "export": "export",
 }
 
 #: one-line help, kept here so ``clare --help`` imports no command module.
@@ -51,6 +52,7 @@ SUMMARIES: dict[str, str] = {
     "simulate": "run a multi-robot scenario with automata in the loop",
     "train-policy": "train the learned sub-task policy with MAPPO (TorchRL)",
     "examples": "copy the bundled example tasks, environments and transcripts into a directory",
+    "export": "export a distilled model as an ONNX bundle that runs without torch",
 }
 
 
