@@ -32,6 +32,7 @@ COMMANDS: dict[str, str] = {
     "verify": "verify",
     "pipeline": "pipeline",
     "simulate": "simulate",
+    "train-policy": "train_policy",
     "examples": "examples",
     "export": "export",
 }
@@ -51,6 +52,7 @@ SUMMARIES: dict[str, str] = {
     "verify": "check a distilled model against its automata",
     "pipeline": "check, compile, distil and verify, and write a report",
     "simulate": "run a multi-robot scenario with automata in the loop",
+    "train-policy": "train the learned sub-task policy with MAPPO (TorchRL)",
     "examples": "copy the bundled example tasks, environments and transcripts into a directory",
     "export": "export a distilled model as an ONNX bundle that runs without torch",
 }
