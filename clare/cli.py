@@ -46,7 +46,7 @@ SUMMARIES: dict[str, str] = {
     "show": "draw an automaton (SVG, PNG or DOT)",
     "translate": "write a task file from an instruction with an LLM",
     "paraphrase": "add task and state paraphrases through an LLM",
-    "sentences": "generate training and held-out sentences per task and sub-task",
+    "sentences": "generate training and held-out sentences per sub-task (offline or via an LLM)",
     "distill": "train a sentence-conditioned GRU that tracks a family of automata",
     "rollout": "print a distilled model's decoded outputs step by step",
     "verify": "check a distilled model against its automata",

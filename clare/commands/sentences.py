@@ -18,7 +18,7 @@ from pathlib import Path
 
 from clare.errors import UsageError
 
-HELP = "generate training and held-out sentences per task and sub-task (offline or via an LLM)"
+HELP = "generate training and held-out sentences per sub-task (offline or via an LLM)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
