@@ -284,6 +284,9 @@ class Tracker:
 class BoundTracker:
     """A tracker with its task fixed: ``initial_hidden`` / ``step_hidden`` / ``decode``."""
 
+    #: ``initial_hidden(batch, sentence)`` grounds h0 in a sentence (clare.verify's capability)
+    takes_sentences = True
+
     def __init__(self, tracker: Tracker, task_text: str, automaton: str | None = None) -> None:
         self.tracker = tracker
         self.task_text = task_text

@@ -15,8 +15,9 @@ _MODEL_METHODS = ("initial_hidden", "step_hidden", "decode")
 
 def pair_for(system: Any, automaton: Automaton) -> Pair:
     """``system`` against ``automaton``: a Pair as is; a BatchedSUL; a distilled Tracker (checked
-    on the task of ``automaton``); or a model with the low-level API (its ``events`` and
-    ``labels`` attributes, else the automaton's)."""
+    on the task of ``automaton``); or a model with the low-level API of
+    :mod:`clare.verify.model` (its ``events`` and ``labels`` attributes, else the automaton's;
+    sentence input only if it declares ``takes_sentences = True``)."""
     if isinstance(system, Pair):
         return system
     if all(hasattr(system, m) for m in _SUL_METHODS) and hasattr(system, "labels"):
@@ -30,7 +31,14 @@ def pair_for(system: Any, automaton: Automaton) -> Pair:
         labels = getattr(system, "labels", [s.name for s in automaton.states])
         descriptions = {s.name: s.description for s in automaton.states}
         return Pair(automaton, TorchSUL(system, events, labels, descriptions))
+    name = type(system).__name__
+    if name in ("RNNCell", "GRUCell", "LSTMCell") or callable(system):
+        raise VerificationError(
+            f"cannot check a bare {name}: clare needs a decoder too",
+            hint="wrap it: clare.verify.wrap(cell, decoder) (decoder: h -> logits over states)",
+        )
     raise VerificationError(
-        f"cannot check a {type(system).__name__}: expected a BatchedSUL, a Tracker, or a model "
-        "with initial_hidden/step_hidden/decode"
+        f"cannot check a {name}: expected a model with initial_hidden(batch), "
+        "step_hidden(h, events) and decode(h), a Tracker, or a BatchedSUL",
+        hint="wrap a torch cell and its decoder with clare.verify.wrap(cell, decoder)",
     )

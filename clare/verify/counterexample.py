@@ -56,19 +56,45 @@ class Counterexample:
         )
 
     def describe(self, max_steps: int = 24) -> str:
-        """One line: where it started, the word, and the two outputs. A word longer than
-        ``max_steps`` shows its first and last steps only (the whole word is in ``to_dict``, so
-        in certificates and ``--json``); 0 shows every step."""
-        where = "initial state" if self.start is None else f"NL init at {self.start.state!r}"
-        fmt = ["{" + ",".join(sorted(s)) + "}" for s in self.word]
+        """One line: where it started (with the sentence, if any), the word, and the two outputs.
+        Runs of one event set print once with their count (``{a}*37``), so the printed word is
+        exactly the word that replays; a word of more than ``max_steps`` such tokens shows its
+        first and last ones only (the whole word is in ``to_dict``, so in certificates and
+        ``--json``); 0 shows every token."""
+        if self.start is None:
+            where = "initial state"
+        elif self.start.sentence is None:
+            where = f"NL init at {self.start.state!r}"
+        else:
+            where = f"NL init at {self.start.state!r} from {self.start.sentence!r}"
+        fmt = format_word(self.word)
         if max_steps and len(fmt) > max_steps:
             head, tail = max_steps * 2 // 3, max_steps - max_steps * 2 // 3
-            fmt = [*fmt[:head], f"... ({len(fmt) - head - tail} more steps) ...", *fmt[-tail:]]
+            hidden = sum(_count(t) for t in fmt[head : len(fmt) - tail])
+            fmt = [*fmt[:head], f"... ({hidden} more steps) ...", *fmt[-tail:]]
         steps = " ".join(fmt) or "(empty word)"
         return (
             f"from {where}, after {self.step} step(s) {steps}: "
             f"spec is in {self.expected!r}, tracker decodes {self.got!r}"
         )
+
+
+def _count(token: str) -> int:
+    return int(token.rsplit("*", 1)[1]) if token.endswith(tuple("0123456789")) else 1
+
+
+def format_word(word: tuple[frozenset[str], ...]) -> list[str]:
+    """Tokens of a word: ``{a,b}`` per step, a run of k equal steps as ``{a,b}*k``."""
+    out: list[str] = []
+    i = 0
+    while i < len(word):
+        j = i
+        while j < len(word) and word[j] == word[i]:
+            j += 1
+        token = "{" + ",".join(sorted(word[i])) + "}"
+        out.append(token if j - i == 1 else f"{token}*{j - i}")
+        i = j
+    return out
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,10 @@ from clare.verify.sul import TorchSUL
 
 
 class DFAEmulator(nn.Module):
-    """Exact emulation of ``automaton`` over the event order ``events`` (default its own)."""
+    """Exact emulation of ``automaton`` over the event order ``events`` (default its own).
+    NL initialisation from any state's description or paraphrase (``takes_sentences``)."""
+
+    takes_sentences = True
 
     def __init__(self, automaton: Automaton, events: Sequence[str] | None = None) -> None:
         super().__init__()

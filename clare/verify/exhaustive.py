@@ -19,8 +19,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from clare.errors import LimitExceeded
+from clare.verify import settings
 from clare.verify.counterexample import Counterexample, Verdict
-from clare.verify.pair import Pair, nl_starts
+from clare.verify.pair import Pair
+from clare.verify.shrink import shrink
 from clare.verify.sul import Start
 
 #: Default most words (prefix-tree nodes) one exhaustive check may visit.
@@ -87,12 +89,22 @@ def _digits(i: int, base: int, length: int) -> np.ndarray:
 
 def check(
     pair: Pair,
-    depth: int,
+    depth: int = settings.DEPTH,
     starts: Sequence[Start | None] | None = None,
     max_words: int = MAX_WORDS,
 ) -> Verdict:
-    """Every word up to ``depth`` from every start (default: initial + NL init of each state)."""
-    starts = nl_starts(pair.spec) if starts is None else list(starts)
+    """Every class word up to ``depth`` from every start.
+
+    - ``pair``: the spec and the system (:class:`~clare.verify.pair.Pair`);
+    - ``depth``: the longest word (0: only the decoded start);
+    - ``starts``: ``None`` in the list is the initial state, a :class:`~clare.verify.sul.Start`
+      NL initialisation; default ``pair.starts()`` (the initial state and every state's
+      description, or the initial state alone for a system without sentence input);
+    - ``max_words``: a :class:`LimitExceeded` instead of a check visiting more prefix-tree nodes.
+
+    Every start is searched (``counts["per_start"]``: each one's shortest counterexample); the
+    verdict's counterexample is the shortest of all."""
+    starts = pair.starts() if starts is None else list(starts)
     total = num_words(pair.num_classes, depth) * len(starts)
     if total > max_words:
         raise LimitExceeded(
@@ -102,16 +114,20 @@ def check(
         )
     t0 = time.perf_counter()
     best: Counterexample | None = None
-    counts = {"words": 0, "steps": 0, "unconfirmed": 0, "starts": len(starts)}
+    counts: dict = {"words": 0, "steps": 0, "unconfirmed": 0, "starts": len(starts)}
+    results = []
     for start in starts:
-        bound = depth if best is None else best.step - 1  # only a strictly shorter one helps
-        if bound < 0:
-            break
-        cex, n = search(pair, bound, start)
+        cex, n = search(pair, depth, start)
         for k in ("words", "steps", "unconfirmed"):
             counts[k] += n[k]
+        if cex is not None:  # shortest already; drop the events it does not need
+            cex = shrink(pair, cex)
+        results.append({"start": None if start is None else start.to_dict(),
+                        "passed": cex is None,
+                        "counterexample": None if cex is None else cex.to_dict()})
         if cex is not None and (best is None or cex.step < best.step):
             best = cex
+    counts["per_start"] = results
     counts["seconds"] = round(time.perf_counter() - t0, 3)
     return Verdict(
         method="exhaustive",

@@ -15,6 +15,12 @@ words it queried. So the system is then tested against it (= the spec) with the 
 batched prefix-sharing engine. Passing it proves the system equivalent to the spec *if* it behaves
 as a Moore machine with at most n + m states; a failure is a real counterexample, which also goes
 back to L* so that the extracted machine shows the fault.
+
+A drifting network is no such machine: it agrees on every short word and parts from the spec
+after a long dwell, so no W-method suite of practical depth refutes its hypothesis. The
+conformance test therefore goes on with statistical words (:mod:`clare.verify.walks`: geometric
+lengths of mean 48, half in runs) from every state's access word, ``conformance_words`` per
+state. Every counterexample is shrunk (:func:`clare.verify.shrink.shrink`).
 """
 
 from __future__ import annotations
@@ -28,8 +34,10 @@ import numpy as np
 
 from clare.automata.automaton import Automaton, Edge, State
 from clare.automata.guards import TRUE, AllOf, AnyOf, Guard, Has, NotHas
+from clare.verify import settings
 from clare.verify.counterexample import Counterexample, Verdict
 from clare.verify.pair import Pair
+from clare.verify.shrink import shrink
 from clare.verify.sul import Start
 
 
@@ -88,13 +96,18 @@ def _aalpy_classes():
         """Exact equivalence against the spec by product BFS; candidates confirmed on the system."""
 
         def __init__(self, alphabet: list[int], sul: SUL, pair: Pair, start: Start | None,
-                     extra_states: int):
+                     extra_states: int, conformance_words: int, seed: int):
             super().__init__(alphabet, sul)
             self.pair, self.start, self.extra_states = pair, start, extra_states
+            self.conformance_words, self.seed = conformance_words, seed
             self.real: Counterexample | None = None
+            self.walk_words = 0
             self.rounds = 0
             self.refuted = 0
             self.conformance_words = 0
+
+        def conformance_words_left(self) -> bool:
+            return self.conformance_words > 0 and self.walk_words == 0
 
         def find_cex(self, hypothesis):
             self.rounds += 1
@@ -104,9 +117,13 @@ def _aalpy_classes():
                     return None
                 cex, n = conformance(self.pair, self.start, self.extra_states)
                 self.conformance_words += n["words"]
+                if cex is None and self.conformance_words_left():
+                    cex, n = walk_conformance(self.pair, self.start, self.conformance_words,
+                                              self.seed)
+                    self.walk_words += n["words"]
                 if cex is None:
                     return None
-                self.real = cex
+                self.real = shrink(self.pair, cex)
                 vectors = self.pair.vectors(cex.word)[:, self.pair.spec_cols]
                 classes = self.pair.spec.classify(vectors)
                 return tuple(int(c) for c in classes)
@@ -115,7 +132,7 @@ def _aalpy_classes():
                 self.start, "extract",
             )
             if cex is not None:
-                self.real = self.real or cex
+                self.real = self.real or shrink(self.pair, cex)
                 return None
             self.refuted += 1
             return tuple(word)
@@ -130,6 +147,21 @@ def conformance(
     from clare.verify.exhaustive import search_from
     from clare.verify.sul import concat
 
+    access = access_words(pair, start)
+    states = sorted(access, key=lambda q: (len(access[q]), q))
+    roots = [access[q] for q in states]
+    hs = []
+    for word in roots:
+        h = pair.sut.initial(1, start)
+        for c in word:
+            h = pair.sut.step(h, pair.class_vectors[[c]])
+        hs.append(h)
+    q = np.asarray(states, dtype=np.int64)
+    return search_from(pair, concat(pair.sut, hs), q, roots, extra_states + 1, start, "extract")
+
+
+def access_words(pair: Pair, start: Start | None) -> dict[int, np.ndarray]:
+    """A shortest class word to every reachable spec state from ``start`` (breadth-first)."""
     table = np.asarray(pair.spec.table)
     q0 = pair.spec_state(start)
     access = {q0: np.zeros(0, dtype=np.int64)}
@@ -141,16 +173,36 @@ def conformance(
             if t not in access:
                 access[t] = np.append(access[q], c)
                 queue.append(t)
-    states = sorted(access, key=lambda q: (len(access[q]), q))
-    roots = [access[q] for q in states]
-    hs = []
-    for word in roots:
-        h = pair.sut.initial(1, start)
-        for c in word:
-            h = pair.sut.step(h, pair.class_vectors[[c]])
-        hs.append(h)
-    q = np.asarray(states, dtype=np.int64)
-    return search_from(pair, concat(pair.sut, hs), q, roots, extra_states + 1, start, "extract")
+    return access
+
+
+def walk_conformance(
+    pair: Pair, start: Start | None, words_per_state: int, seed: int = settings.SEED
+) -> tuple[Counterexample | None, dict[str, int]]:
+    """``words_per_state`` statistical words (the default P of :mod:`clare.verify.statistical`)
+    after every state's access word, batched; the first confirmed divergence, or None."""
+    from clare.verify.walks import WalkSampler
+
+    sampler = WalkSampler(pair)
+    rng = np.random.default_rng(seed)
+    parts, lengths = [], []
+    for q, acc in sorted(access_words(pair, start).items()):
+        words, n = sampler.sample_mixed(words_per_state, rng, q, settings.MEAN_LENGTH,
+                                        settings.MAX_LENGTH, settings.RUN_FRACTION,
+                                        settings.RUN_MEAN)
+        prefix = np.repeat(pair.class_vectors[acc][None], len(words), axis=0)
+        parts.append(np.concatenate([prefix, words], axis=1))
+        lengths.append(n + len(acc))
+    width = max(w.shape[1] for w in parts)
+    full = np.zeros((sum(len(w) for w in parts), width, len(pair.events)), dtype=bool)
+    row = 0
+    for w in parts:
+        full[row : row + len(w), : w.shape[1]] = w
+        row += len(w)
+    all_lengths = np.concatenate(lengths)
+    first, _, _ = pair.run(full, start, all_lengths)
+    cex, _ = pair.first_confirmed(full, first, start, "extract")
+    return cex, {"words": len(full), "steps": int(all_lengths.sum())}
 
 
 def product_difference(hypothesis: Any, pair: Pair, start: Start | None) -> list[int] | None:
@@ -179,16 +231,25 @@ def extract(
     start: Start | None = None,
     max_rounds: int = 50,
     name: str = "",
-    extra_states: int = 2,
+    extra_states: int = settings.EXTRA_STATES,
+    conformance_words: int = settings.CONFORMANCE_WORDS,
+    seed: int = settings.SEED,
 ) -> Extraction:
-    """Run L* on the system (see module docstring)."""
+    """Run L* on the system (module docstring).
+
+    - ``pair``: the spec and the system; ``start``: where every query starts (``None``: the
+      initial state; a :class:`~clare.verify.sul.Start`: NL initialisation);
+    - ``max_rounds``: a :class:`VerificationError` when L* has not converged by then;
+    - ``extra_states``: the W-method's m; ``conformance_words``: statistical words after every
+      state's access word (0: W-method only); ``seed``: their random stream;
+    - ``name``: the extracted automaton's name (default ``SPEC_extracted``)."""
     from aalpy.learning_algs import run_Lstar
 
     system_sul, spec_oracle = _aalpy_classes()
     t0 = time.perf_counter()
     alphabet = list(range(pair.num_classes))
     sul = system_sul(pair, start)
-    oracle = spec_oracle(alphabet, sul, pair, start, extra_states)
+    oracle = spec_oracle(alphabet, sul, pair, start, extra_states, conformance_words, seed)
     hypothesis, info = run_Lstar(
         alphabet, sul, oracle, automaton_type="moore", max_learning_rounds=max_rounds,
         return_data=True, print_level=0,
@@ -203,8 +264,9 @@ def extract(
     verdict = Verdict(
         method="extract",
         parameters={"algorithm": "L* (Angluin 1987, AALpy), Moore outputs = decoded state",
-                    "conformance": f"W-method, {extra_states} extra state(s)",
-                    "extra_states": extra_states,
+                    "conformance": f"W-method, {extra_states} extra state(s), then "
+                    f"{conformance_words} statistical words after every state's access word",
+                    "extra_states": extra_states, "conformance_words": conformance_words,
                     "start": None if start is None else start.to_dict(), "max_rounds": max_rounds},
         counts={
             "rounds": oracle.rounds,
@@ -212,6 +274,7 @@ def extract(
             "steps": int(info.get("steps_learning", 0)),
             "refuted_hypotheses": oracle.refuted,
             "conformance_words": oracle.conformance_words,
+            "conformance_walks": oracle.walk_words,
             "extracted_states": automaton.num_states,
             "seconds": round(time.perf_counter() - t0, 3),
         },
@@ -219,7 +282,8 @@ def extract(
         statement=(
             f"the Moore machine learned from the tracker ({automaton.num_states} states) is "
             "equivalent to the spec (exact product check), and the tracker passes the W-method "
-            f"suite for up to {extra_states} extra state(s)"
+            f"suite for up to {extra_states} extra state(s) and {conformance_words} statistical "
+            "words from every state"
         ),
         extra={"extracted_states": [s.name for s in automaton.states]},
     )
@@ -227,11 +291,15 @@ def extract(
 
 
 def check(pair: Pair, start: Start | None = None, max_rounds: int = 50,
-          extra_states: int = 2) -> Verdict:
-    return extract(pair, start, max_rounds, extra_states=extra_states).verdict
+          extra_states: int = settings.EXTRA_STATES,
+          conformance_words: int = settings.CONFORMANCE_WORDS) -> Verdict:
+    """:func:`extract`'s verdict alone."""
+    return extract(pair, start, max_rounds, extra_states=extra_states,
+                   conformance_words=conformance_words).verdict
 
 
 def counterexample(pair: Pair, start: Start | None = None) -> Counterexample | None:
+    """:func:`extract`'s counterexample alone (None: it passed)."""
     return check(pair, start).counterexample
 
 

@@ -59,6 +59,19 @@ class Pair:
             rows.append(v)
         return np.stack(rows) if rows else np.zeros((0, len(self.events)), dtype=bool)
 
+    @property
+    def takes_sentences(self) -> bool:
+        """Whether the system can be started by NL initialisation (``sut.takes_sentences``,
+        True for a BatchedSUL that does not say)."""
+        return getattr(self.sut, "takes_sentences", True) is not False
+
+    def starts(self, sentences: dict[str, Sequence[str]] | None = None) -> list[Start | None]:
+        """The starts a check runs from by default: :func:`nl_starts` of the spec when the system
+        takes sentences, else the initial state alone."""
+        if not self.takes_sentences:
+            return [None]
+        return nl_starts(self.spec, sentences)
+
     def spec_state(self, start: Start | None) -> int:
         return self.spec.initial if start is None else self.spec.state_index(start.state)
 

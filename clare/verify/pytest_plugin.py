@@ -5,16 +5,19 @@ that has clare installed. Everything heavy is imported inside the fixtures.
 
 Fixtures:
 
-- ``clare_check``: ``clare_check(system, automaton, depth=..., epsilon=..., delta=...,
-  extract=False, robustness_steps=0)`` runs clare's checkers and fails the test with the
-  counterexample when any is found; returns the verdicts. ``system`` is a
-  :class:`clare.verify.sul.BatchedSUL`, a model with the low-level tracker API
-  (``initial_hidden``/``step_hidden``/``decode``), or a distilled ``Tracker`` (it is then
-  checked against ``automaton``, one task of its family).
+- ``clare_check``: ``clare_check(system, automaton, **settings)`` runs ``clare.verify.check``
+  (the default suite of :mod:`clare.verify.settings`: exhaustive depth 6, statistical
+  epsilon = delta = 1e-3 over long geometric words, 10^4-step coverage and dwell runs; any
+  ``SuiteConfig`` field as a keyword, e.g. ``extract=True``) and fails the test with the
+  counterexamples when any is found; returns the :class:`clare.verify.api.Report`. ``system`` is
+  anything ``clare.verify.check`` accepts: a model with ``initial_hidden(batch)`` /
+  ``step_hidden(h, events)`` / ``decode(h)`` (sentence starts only if it declares
+  ``takes_sentences = True``), a ``clare.verify.wrap``-ed cell and decoder, a distilled
+  ``Tracker`` (checked against ``automaton``, one task of its family), or a BatchedSUL.
 - ``clare_strategies``: the module :mod:`clare.verify.strategies` (hypothesis strategies for
   event vectors, words, coverage-biased walks, random automata and task files).
-- ``clare_settings``: the defaults ``clare_check`` uses, from the command-line options
-  ``--clare-depth`` (4), ``--clare-epsilon`` (0.01) and ``--clare-delta`` (0.001).
+- ``clare_settings``: the settings the command line gives ``clare_check``: ``--clare-depth``,
+  ``--clare-epsilon``, ``--clare-delta`` (each left out: the default suite's value).
 """
 
 from __future__ import annotations
@@ -26,20 +29,27 @@ import pytest
 
 def pytest_addoption(parser: Any) -> None:
     group = parser.getgroup("clare", "clare verification checks")
-    group.addoption("--clare-depth", type=int, default=4,
-                    help="exhaustive depth of the clare_check fixture (default 4)")
-    group.addoption("--clare-epsilon", type=float, default=1e-2,
-                    help="statistical epsilon of the clare_check fixture (default 0.01)")
-    group.addoption("--clare-delta", type=float, default=1e-3,
-                    help="statistical delta of the clare_check fixture (default 0.001)")
+    group.addoption("--clare-depth", type=int, default=None,
+                    help="exhaustive depth of the clare_check fixture (default: the default "
+                    "suite's, 6)")
+    group.addoption("--clare-epsilon", type=float, default=None,
+                    help="statistical epsilon of the clare_check fixture (default: the default "
+                    "suite's, 0.001)")
+    group.addoption("--clare-delta", type=float, default=None,
+                    help="statistical delta of the clare_check fixture (default: the default "
+                    "suite's, 0.001)")
 
 
 @pytest.fixture
 def clare_settings(request: Any) -> dict[str, Any]:
-    """The default parameters of ``clare_check`` (from the ``--clare-*`` options)."""
+    """The parameters ``clare_check`` runs with unless a call says otherwise: the default suite's
+    (:mod:`clare.verify.settings`), changed by the ``--clare-*`` options."""
+    from clare.verify.settings import DEFAULTS
+
     opt = request.config.getoption
-    return {"depth": opt("--clare-depth"), "epsilon": opt("--clare-epsilon"),
-            "delta": opt("--clare-delta")}
+    given = {"depth": opt("--clare-depth"), "epsilon": opt("--clare-epsilon"),
+             "delta": opt("--clare-delta")}
+    return {k: getattr(DEFAULTS, k) if v is None else v for k, v in given.items()}
 
 
 @pytest.fixture
@@ -55,24 +65,14 @@ def clare_check(clare_settings: dict[str, Any]):
     """A function that checks a system against an automaton and fails the test on a
     counterexample (see the module docstring)."""
 
-    def check(system: Any, automaton: Any, *, depth: int | None = None,
-              epsilon: float | None = None, delta: float | None = None,
-              extract: bool = False, robustness_steps: int = 0, seed: int = 0) -> list:
-        from clare.verify.adapt import pair_for
-        from clare.verify.suite import SuiteConfig, run
+    def check(system: Any, automaton: Any, **settings: Any):
+        from clare.verify.api import check as run_check
 
-        pair = pair_for(system, automaton)
-        config = SuiteConfig(
-            depth=clare_settings["depth"] if depth is None else depth,
-            epsilon=clare_settings["epsilon"] if epsilon is None else epsilon,
-            delta=clare_settings["delta"] if delta is None else delta,
-            extract=extract, robustness_steps=robustness_steps, seed=seed,
-        )
-        verdicts = run(pair, config)
-        failed = [v for v in verdicts if not v.passed]
-        if failed:
-            lines = [f"{v.method}: {v.counterexample.describe()}" for v in failed]
+        report = run_check(system, automaton, **{**clare_settings, **settings})
+        if not report.passed:
+            lines = [f"{v.method}: {v.counterexample.describe(0)}" for v in report
+                     if not v.passed]
             pytest.fail("clare found counterexamples:\n  " + "\n  ".join(lines), pytrace=False)
-        return verdicts
+        return report
 
     return check

@@ -3,8 +3,12 @@ initial state and from natural-language initialisation with sentences read from 
 
 A GRU can follow its automaton on the short walks it was trained on and still drift on long ones;
 the run records the norm of h along the way (first, largest, last) next to the first divergence.
-The paraphrase sentences test NL initialisation (thesis 4.5: h0 = g0 of any description of a
-sub-task, not only the one trained on).
+Two kinds of walk from every start: coverage walks (every transition early and often) and *dwell*
+walks, whose read events repeat in runs of geometric length (mean 200 by default, unread events
+redrawn at every step): a robot sees one situation for hundreds of steps, and a tracker that only
+learned short dwells drifts there. The paraphrase sentences test NL initialisation (thesis 4.5:
+h0 = g0 of any description of a sub-task, not only the one trained on). Every counterexample is
+shrunk (:func:`clare.verify.shrink.shrink`), however late it diverged.
 """
 
 from __future__ import annotations
@@ -17,14 +21,12 @@ from pathlib import Path
 import numpy as np
 
 from clare.errors import UsageError
+from clare.verify import settings
 from clare.verify.counterexample import Counterexample, Verdict
 from clare.verify.pair import Pair, nl_starts
+from clare.verify.shrink import shrink
 from clare.verify.sul import Start, concat
 from clare.verify.walks import WalkSampler
-
-#: Divergences this early are shrunk (as the statistical check does); later ones are reported as
-#: found, since the point of a long run is the long prefix.
-SHRINK_UP_TO = 64
 
 
 def load_sentences(path: str | Path) -> dict[str, list[str]]:
@@ -72,23 +74,38 @@ def _norms(h) -> np.ndarray | None:
 
 def check(
     pair: Pair,
-    steps: int = 10_000,
-    words_per_start: int = 4,
+    steps: int = settings.ROBUSTNESS_STEPS,
+    words_per_start: int = settings.ROBUSTNESS_WORDS,
     starts: Sequence[Start | None] | None = None,
-    seed: int = 0,
-    noise: float = 0.5,
+    seed: int = settings.SEED,
+    noise: float = settings.NOISE,
+    dwell_mean: float | None = settings.DWELL_MEAN,
 ) -> Verdict:
-    """``words_per_start`` walks of exactly ``steps`` steps from every start (default: initial and
-    each state's description); the counterexample is the earliest confirmed divergence."""
-    starts = nl_starts(pair.spec) if starts is None else list(starts)
+    """Walks of exactly ``steps`` steps from every start, all in one batch.
+
+    - ``words_per_start``: coverage walks per start, and as many dwell walks (runs of mean
+      ``dwell_mean``; ``None`` or 1: none);
+    - ``starts``: ``None`` in the list is the initial state, a :class:`~clare.verify.sul.Start`
+      NL initialisation; default ``pair.starts()``;
+    - ``noise``: probability of each event the spec does not read; ``seed``: the random stream.
+
+    The counterexample is the shortest (after shrinking) over the starts; ``counts["per_start"]``
+    has each start's result."""
+    starts = pair.starts() if starts is None else list(starts)
     sampler = WalkSampler(pair, noise=noise)
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
-    k = words_per_start
+    dwell = dwell_mean is not None and dwell_mean > 1
+    k = words_per_start * (2 if dwell else 1)
     # every start's walks in one batch: rows [i*k, (i+1)*k) belong to starts[i]
-    words = np.concatenate([
-        sampler.sample(k, steps, rng, pair.spec_state(s), min_length=steps)[0] for s in starts
-    ])
+    parts = []
+    for s in starts:
+        q0 = pair.spec_state(s)
+        parts.append(sampler.sample(words_per_start, steps, rng, q0, min_length=steps)[0])
+        if dwell:
+            parts.append(sampler.sample(words_per_start, steps, rng, q0, min_length=steps,
+                                        run_mean=float(dwell_mean))[0])
+    words = np.concatenate(parts)
     h = concat(pair.sut, [pair.sut.initial(k, s) for s in starts])
     q = np.repeat([pair.spec_state(s) for s in starts], k).astype(np.int64)
     first = np.full(len(q), -1, dtype=np.int64)
@@ -113,37 +130,43 @@ def check(
     for i, start in enumerate(starts):
         rows = slice(i * k, (i + 1) * k)
         f = first[rows]
+        cex, u = pair.first_confirmed(words[rows], f, start, "robustness")
+        unconfirmed += u
+        found_at = int(f[f >= 0].min()) if (f >= 0).any() else None
+        if cex is not None:
+            cex = shrink(pair, cex)
         per_start.append({
             "start": None if start is None else start.to_dict(),
             "words_agreeing": int((f < 0).sum()),
-            "first_divergence": int(f[f >= 0].min()) if (f >= 0).any() else None,
+            "first_divergence": found_at,
+            "passed": cex is None,
+            "counterexample": None if cex is None else cex.to_dict(),
         })
-        cex, u = pair.first_confirmed(words[rows], f, start, "robustness")
-        unconfirmed += u
-        if cex is not None and cex.step <= SHRINK_UP_TO:
-            from clare.verify.statistical import shrink
-
-            cex = shrink(pair, cex)
         if cex is not None and (best is None or cex.step < best.step):
             best = cex
     counts = {
-        "words": words_per_start * len(starts),
-        "steps": words_per_start * len(starts) * steps,
+        "words": k * len(starts),
+        "steps": k * len(starts) * steps,
         "unconfirmed": unconfirmed,
-        "h_norm": {k: round(v, 4) for k, v in norms.items()},
+        "h_norm": {key: round(v, 4) for key, v in norms.items()},
         "per_start": per_start,
         "seconds": round(time.perf_counter() - t0, 3),
     }
+    kinds = f"{words_per_start} coverage walks" + (
+        f" and {words_per_start} dwell walks (runs of mean {dwell_mean:g})" if dwell else "")
     return Verdict(
         method="robustness",
         parameters={"steps": steps, "words_per_start": words_per_start, "seed": seed,
-                    "noise": noise, "distribution": sampler.describe(steps, steps),
+                    "noise": noise, "dwell_mean": dwell_mean if dwell else None,
+                    "distribution": sampler.describe(steps, steps) + (
+                        f"; as many again in runs of geometric length, mean {dwell_mean:g}"
+                        if dwell else ""),
                     "starts": [None if s is None else s.to_dict() for s in starts]},
         counts=counts,
         counterexample=best,
         statement=(
-            f"{words_per_start} walks of {steps} steps from each of {len(starts)} start(s) are "
-            "decoded as the spec's state at every step"
+            f"{kinds} of {steps} steps from each of {len(starts)} start(s) are decoded as the "
+            "spec's state at every step"
         ),
     )
 

@@ -7,10 +7,12 @@ failure certifies: *under P, the disagreement probability is at most epsilon, wi
 coverage-biased walk distribution of :mod:`clare.verify.walks`, stratified evenly over the starts
 (initial state, NL-initialised states): the bound then holds for the uniform mixture over starts.
 
-A failure is shrunk to a shortest counterexample: cut at the first disagreement, then greedily
-delete steps, replace steps by their class representative, or clear single events while it still
-fails (preferring the shortest, then the fewest true events), then search exhaustively for
-anything shorter (or lexicographically smaller) when that is cheap.
+P draws word lengths from a geometric distribution with a long tail (default mean 48, so words
+run well past the 16- and 64-step walks distillation trains on) and, for half the words, repeats
+the read events in runs (a robot's sensors report one situation for many steps); the defaults are
+those of :mod:`clare.verify.settings`. The check goes on after a failure at one start, so every
+start gets its own result (``counts["per_start"]``). A failure is shrunk by
+:func:`clare.verify.shrink.shrink` to a locally minimal word.
 """
 
 from __future__ import annotations
@@ -22,15 +24,14 @@ from collections.abc import Sequence
 import numpy as np
 
 from clare.errors import UsageError
-from clare.verify import exhaustive
+from clare.verify import settings
 from clare.verify.counterexample import Counterexample, Verdict
-from clare.verify.pair import Pair, nl_starts
+from clare.verify.pair import Pair
+from clare.verify.shrink import shrink
 from clare.verify.sul import Start
 from clare.verify.walks import WalkSampler
 
-#: Largest prefix tree the shrinker searches exhaustively for a shorter counterexample.
-SHRINK_EXHAUSTIVE_WORDS = 200_000
-
+__all__ = ["check", "counterexample", "sample_size", "shrink"]
 
 def sample_size(epsilon: float, delta: float) -> int:
     """N = ceil(ln(1/delta) / epsilon): the words needed for an (epsilon, delta) certificate."""
@@ -41,16 +42,33 @@ def sample_size(epsilon: float, delta: float) -> int:
 
 def check(
     pair: Pair,
-    epsilon: float = 1e-3,
-    delta: float = 1e-3,
-    max_length: int = 16,
+    epsilon: float = settings.EPSILON,
+    delta: float = settings.DELTA,
+    max_length: int = settings.MAX_LENGTH,
     starts: Sequence[Start | None] | None = None,
-    seed: int = 0,
-    noise: float = 0.5,
-    batch: int = 16384,
+    seed: int = settings.SEED,
+    noise: float = settings.NOISE,
+    batch: int = 8192,
+    mean_length: float | None = settings.MEAN_LENGTH,
+    run_fraction: float = settings.RUN_FRACTION,
+    run_mean: float = settings.RUN_MEAN,
 ) -> Verdict:
-    """Draw N words from P (stratified over ``starts``) and run them batched; see module doc."""
-    starts = nl_starts(pair.spec) if starts is None else list(starts)
+    """Draw N = ceil(ln(1/delta)/epsilon) words from P and run them batched (module docstring).
+
+    - ``pair``: the spec and the system (:class:`~clare.verify.pair.Pair`);
+    - ``epsilon``, ``delta``: the bound and 1 - confidence of the certificate;
+    - ``starts``: where words start (``None`` in the list: the initial state; a
+      :class:`~clare.verify.sul.Start`: NL initialisation); default ``pair.starts()``, i.e. the
+      initial state alone for a system without sentence input. N is split evenly over them;
+    - ``mean_length``, ``max_length``: geometric lengths of this mean, cut at ``max_length``
+      (``mean_length=None``: uniform on 1..max_length);
+    - ``run_fraction``, ``run_mean``: the share of words in runs, and the runs' mean length;
+    - ``noise``: probability of each event the spec does not read; ``seed``: the random stream;
+      ``batch``: words run at once.
+
+    Returns a :class:`Verdict` whose counterexample (shrunk, confirmed) is the shortest over the
+    starts; ``counts["per_start"]`` has each start's words and first failure."""
+    starts = pair.starts() if starts is None else list(starts)
     n = sample_size(epsilon, delta)
     per_start = math.ceil(n / len(starts))
     sampler = WalkSampler(pair, noise=noise)
@@ -58,36 +76,48 @@ def check(
     t0 = time.perf_counter()
     words_run = steps = unconfirmed = 0
     found: Counterexample | None = None
+    results = []
     for start in starts:
-        left = per_start
-        while left > 0 and found is None:
+        left, cex, drawn = per_start, None, 0
+        while left > 0 and cex is None:
             b = min(batch, left)
-            words, lengths = sampler.sample(b, max_length, rng, pair.spec_state(start))
+            if mean_length is None:
+                words, lengths = sampler.sample(b, max_length, rng, pair.spec_state(start))
+            else:
+                words, lengths = sampler.sample_mixed(b, rng, pair.spec_state(start),
+                                                      mean_length, max_length, run_fraction,
+                                                      run_mean)
             first, _, _ = pair.run(words, start, lengths)
             words_run += b
+            drawn += b
             steps += int(lengths.sum())
             left -= b
             cex, u = pair.first_confirmed(words, first, start, "statistical")
             unconfirmed += u
-            if cex is not None:
-                found = shrink(pair, cex)
-        if found is not None:
-            break
+        if cex is not None:
+            cex = shrink(pair, cex)
+            if found is None or (cex.step, len(cex.word)) < (found.step, len(found.word)):
+                found = cex
+        results.append(_start_result(start, drawn, cex))
     params = {
         "epsilon": epsilon,
         "delta": delta,
         "samples_required": per_start * len(starts),
+        "mean_length": mean_length,
         "max_length": max_length,
+        "run_fraction": run_fraction if mean_length is not None else 0.0,
+        "run_mean": run_mean,
         "noise": noise,
         "seed": seed,
-        "distribution": sampler.describe(max_length) + f"; {per_start} words from each of "
-        f"{len(starts)} start(s)",
+        "distribution": _describe(sampler, mean_length, max_length, run_fraction, run_mean)
+        + f"; {per_start} words from each of {len(starts)} start(s)",
         "starts": [None if s is None else s.to_dict() for s in starts],
     }
     counts = {
         "words": words_run,
         "steps": steps,
         "unconfirmed": unconfirmed,
+        "per_start": results,
         "seconds": round(time.perf_counter() - t0, 3),
     }
     return Verdict(
@@ -103,48 +133,21 @@ def check(
     )
 
 
-def shrink(pair: Pair, cex: Counterexample) -> Counterexample:
-    """A shorter (ideally shortest) confirmed counterexample from the same start."""
-    word = pair.vectors(cex.word)
-    best = cex
-    improved = True
-    while improved and best.step > 0:
-        improved = False
-        word = pair.vectors(best.word)
-        rep = pair.class_vectors[pair.spec.classify(word[:, pair.spec_cols])]
-        cands = [np.delete(word, i, axis=0) for i in range(len(word))]
-        cands += [
-            np.concatenate([word[:i], rep[i : i + 1], word[i + 1 :]])
-            for i in range(len(word))
-            if not np.array_equal(word[i], rep[i])
-        ]
-        for i, j in zip(*np.nonzero(word), strict=True):  # one event fewer
-            w = word.copy()
-            w[i, j] = False
-            cands.append(w)
-        width = len(word)
-        padded = np.zeros((len(cands), width, len(pair.events)), dtype=bool)
-        lengths = np.zeros(len(cands), dtype=np.int64)
-        for j, w in enumerate(cands):
-            padded[j, : len(w)] = w
-            lengths[j] = len(w)
-        first, _, _ = pair.run(padded, best.start, lengths)
-        ok = np.flatnonzero(first >= 0)
-        # prefer the shortest failing prefix, then the fewest true events
-        ok = sorted(ok, key=lambda j: (first[j], int(padded[j, : first[j]].sum())))
-        for j in ok:
-            c = pair.counterexample(padded[j], int(first[j]), best.start, cex.method)
-            if c is None:
-                continue
-            if (c.step, sum(map(len, c.word))) < (best.step, sum(map(len, best.word))):
-                best, improved = c, True
-            break
-    bound = best.step
-    if bound >= 0 and exhaustive.num_words(pair.num_classes, bound) <= SHRINK_EXHAUSTIVE_WORDS:
-        shorter, _ = exhaustive.search(pair, bound, best.start, method=cex.method)
-        if shorter is not None:
-            best = shorter
-    return best
+def _describe(sampler: WalkSampler, mean_length: float | None, max_length: int,
+              run_fraction: float, run_mean: float) -> str:
+    if mean_length is None:
+        return sampler.describe(max_length)
+    plain = sampler.describe(max_length, mean_length=mean_length)
+    if run_mean <= 1 or run_fraction <= 0:
+        return plain
+    return f"{plain}; a share {run_fraction:g} of the words in runs (mean {run_mean:g})"
+
+
+def _start_result(start: Start | None, words: int, cex: Counterexample | None) -> dict:
+    """One start's line of ``counts["per_start"]``."""
+    return {"start": None if start is None else start.to_dict(), "words": words,
+            "passed": cex is None,
+            "counterexample": None if cex is None else cex.to_dict()}
 
 
 def counterexample(pair: Pair, epsilon: float, delta: float, **kw) -> Counterexample | None:

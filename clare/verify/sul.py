@@ -48,6 +48,9 @@ class BatchedSUL(Protocol):
     - ``step(h, events)``: one step of every copy on ``events`` (a (B, n) bool array).
     - ``output(h)``: the decoded output of every copy, an int array (B,) into ``labels``.
     - ``take(h, idx)``: the rows ``idx`` (an int array; rows may repeat) of a batch.
+
+    Optional: ``takes_sentences`` (default True for a BatchedSUL): False says ``initial`` only
+    accepts ``start=None``, so checkers run from the initial state alone.
     """
 
     events: tuple[str, ...]
@@ -137,13 +140,22 @@ def _threads(batch: int) -> AbstractContextManager[None]:
     return torch_threads(1) if batch < SMALL_BATCH else nullcontext()
 
 
+def takes_sentences(model: Any) -> bool:
+    """Whether a model with the low-level API declares sentence input: a true class or instance
+    attribute ``takes_sentences``. Declared, never guessed from a signature: a model that does
+    not say so is checked from its initial state only (``initial_hidden(batch)``)."""
+    return getattr(model, "takes_sentences", False) is True
+
+
 class TorchSUL:
     """Adapter over a torch model with the low-level batched tracker API.
 
-    The model must offer ``initial_hidden(batch, sentence=None) -> Tensor`` (h0, or the sentence's
-    embedding for NL initialisation), ``step_hidden(h, events: Tensor[B, n] float) -> Tensor`` and
-    ``decode(h) -> Tensor[B]`` (decoded output indices). Runs under ``torch.no_grad``, on CPU,
-    stepping in chunks of ``chunk`` rows to bound memory.
+    The model must offer ``initial_hidden(batch) -> Tensor`` (h0),
+    ``step_hidden(h, events: Tensor[B, n] float) -> Tensor`` and ``decode(h) -> Tensor[B]``
+    (decoded output indices). A model that declares ``takes_sentences = True`` is called
+    ``initial_hidden(batch, sentence)`` instead (``None``: h0; a sentence: its embedding, NL
+    initialisation) and is checked from NL starts too; ``sentences=`` overrides the declaration.
+    Runs under ``torch.no_grad``, on CPU, stepping in chunks of ``chunk`` rows to bound memory.
     """
 
     def __init__(
@@ -153,16 +165,27 @@ class TorchSUL:
         labels: Sequence[str],
         descriptions: dict[str, str] | None = None,
         chunk: int = 65536,
+        sentences: bool | None = None,
     ) -> None:
         self.model = model
         self.events = tuple(events)
         self.labels = tuple(labels)
         self.descriptions = dict(descriptions or {})
         self.chunk = chunk
+        self.takes_sentences = takes_sentences(model) if sentences is None else bool(sentences)
 
     def initial(self, batch: int, start: Start | None = None) -> Any:
         import torch
 
+        if not self.takes_sentences:
+            if start is not None:
+                raise VerificationError(
+                    f"cannot start at {start.state!r}: the model takes no sentence input",
+                    hint="set takes_sentences = True on a model whose initial_hidden(batch, "
+                    "sentence) accepts one, or check from the initial state only",
+                )
+            with torch.no_grad(), _threads(batch):
+                return self.model.initial_hidden(batch)
         sentence = None
         if start is not None:
             sentence = start.sentence or self.descriptions.get(start.state)

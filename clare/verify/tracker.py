@@ -38,6 +38,7 @@ class TrackerSUL(TorchSUL):
             tuple(tracker.states) + tuple(f"<task {t}>" for t in tracker.tasks),
             {s.name: s.description for s in automaton.states},
             chunk,
+            sentences=True,
         )
         self.task_index = bound.task_index
 

@@ -13,8 +13,8 @@ from clare.verify.emulator import DFAEmulator
 
 def test_clare_check_passes_an_exact_model(clare_check, flag_return_automaton):
     a = flag_return_automaton
-    verdicts = clare_check(DFAEmulator(a), a, depth=4, epsilon=0.05)
-    assert [v.method for v in verdicts] == ["exhaustive", "statistical"]
+    verdicts = clare_check(DFAEmulator(a), a, depth=4, epsilon=0.05, robustness_steps=300)
+    assert [v.method for v in verdicts] == ["exhaustive", "statistical", "robustness"]
     assert all(v.passed for v in verdicts)
 
 
@@ -24,11 +24,21 @@ def test_clare_check_fails_a_test_with_the_counterexample(clare_check, flag_retu
     with torch.no_grad():
         model.transition.weight[2, model.unit("navigate_home", 4)] = 2.0
     with pytest.raises(pytest.fail.Exception, match="decodes 'idle_at_base'"):
-        clare_check(model, a, depth=3, epsilon=0.05)
+        clare_check(model, a, depth=3, epsilon=0.05, robustness_steps=None)
 
 
 def test_clare_settings_come_from_the_command_line(clare_settings):
     assert set(clare_settings) == {"depth", "epsilon", "delta"}
+
+
+def test_clare_check_defaults_are_the_default_suite(clare_settings):
+    # regression (issue 18): the fixture ran depth 4, epsilon 0.01 and no long runs while
+    # `clare verify` ran depth 6, epsilon 0.001 and 10^4-step runs; a drifting model passed it
+    from clare.verify.settings import DEFAULTS
+
+    assert clare_settings == {"depth": DEFAULTS.depth, "epsilon": DEFAULTS.epsilon,
+                              "delta": DEFAULTS.delta}
+    assert DEFAULTS.robustness_steps == 10_000 and DEFAULTS.mean_length > 16
 
 
 def test_plugin_module_does_not_import_torch():

@@ -53,7 +53,7 @@ def test_exact_emulator_survives_long_runs(flag_return_automaton):
     verdict = robustness.check(Pair(a, DFAEmulator(a).sul()), steps=steps, words_per_start=2,
                                starts=[None, Start("navigate_home")])
     assert verdict.passed
-    assert verdict.counts["steps"] == 4 * steps
+    assert verdict.counts["steps"] == 8 * steps  # 2 starts x (2 coverage + 2 dwell walks)
     assert verdict.counts["h_norm"]["max"] == pytest.approx(1.0)
 
 
