@@ -179,8 +179,12 @@ def run(args: argparse.Namespace) -> int:
     config = SuiteConfig(depth=args.depth or None, epsilon=args.epsilon or None,
                          delta=args.delta, extract=args.extract,
                          robustness_steps=args.robustness_steps or None, seed=args.seed)
+    # NL initialisation is checked on the held-out sentences of every state (never trained on)
+    heldout = {a.name: {name: list(texts) for name, texts in p.states_heldout.items() if texts}
+               for a, p in zip(automata, paraphrases, strict=True)}
+    heldout = {k: v for k, v in heldout.items() if v}
     verify_key = _key("verify", distill_key, certificate.model_hash(model_dir),
-                      config.__dict__)
+                      config.__dict__, heldout)
     cert_path = out / "certificate.json"
     t0 = time.perf_counter()
     if done.get("verify", {}).get("key") == verify_key and cert_path.is_file():
@@ -189,7 +193,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print("verify: checking ...")
         with torch_threads(args.threads):
-            bundle, extracted = verify_tracker(tracker, model_dir, config)
+            bundle, extracted = verify_tracker(tracker, model_dir, config,
+                                               sentences_by_task=heldout or None)
         certificate.write(bundle, cert_path)
         for name, x in extracted.items():
             (out / "extracted").mkdir(exist_ok=True)

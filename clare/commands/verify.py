@@ -1,11 +1,15 @@
 """``clare verify MODEL_DIR [--depth D] [--epsilon E] [--delta P] [--extract]
-[--init-sentences FILE] [--json]``.
+[--init-sentences FILE] [--json]``, or ``clare verify --model package.module:factory --task FILE``.
 
 Checks a distilled model (``clare distill``'s output) against every automaton of its family:
 exhaustive to depth D, statistical (epsilon, delta), long runs, and L* extraction with
-``--extract``. Writes ``MODEL_DIR/certificate.json`` (or ``--certificate PATH``), prints a
-summary (or the certificate with ``--json``). Exit 0 when every check passes, 1 when any
-counterexample is found, 2 on bad usage.
+``--extract`` (the default suite of :mod:`clare.verify.settings`). Writes
+``MODEL_DIR/certificate.json`` (or ``--certificate PATH``), prints a summary (or the certificate
+with ``--json``). With ``--model``, ``factory()`` (imported from the current directory or the
+Python path) returns any model ``clare.verify.check`` accepts, and ``--task`` names the task
+files (``.clare``, or IR ``.json``) to check it against; the certificate is written only with
+``--certificate``. With ``--init-sentences FILE`` every sentence is a start of every check.
+Exit 0 when every check passes, 1 when any counterexample is found, 2 on bad usage.
 """
 
 from __future__ import annotations
@@ -21,19 +25,27 @@ HELP = "check a distilled model against its automata"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("model_dir", metavar="MODEL_DIR", help="a distilled model directory")
-    parser.add_argument("--depth", type=int, default=6,
-                        help="exhaustive check to this depth (default 6; 0 skips)")
-    parser.add_argument("--epsilon", type=float, default=1e-3,
-                        help="statistical check: disagreement probability bound (default 1e-3;"
-                        " 0 skips)")
-    parser.add_argument("--delta", type=float, default=1e-3,
-                        help="statistical check: 1 - confidence (default 1e-3)")
-    parser.add_argument("--max-length", type=int, default=16,
-                        help="statistical check: longest word drawn (default 16, the length "
-                        "of distillation's walks; --robustness-steps covers long runs)")
-    parser.add_argument("--robustness-steps", type=int, default=10_000,
-                        help="length of the long runs (default 10000; 0 skips)")
+    from clare.verify.settings import DEFAULTS as D
+
+    parser.add_argument("model_dir", metavar="MODEL_DIR", nargs="?",
+                        help="a distilled model directory (or --model)")
+    parser.add_argument("--model", metavar="MODULE:FACTORY",
+                        help="check your own model: FACTORY() from MODULE returns it "
+                        "(e.g. mypkg.rnn:load); needs --task FILE")
+    parser.add_argument("--depth", type=int, default=D.depth,
+                        help=f"exhaustive check to this depth (default {D.depth}; 0 skips)")
+    parser.add_argument("--epsilon", type=float, default=D.epsilon,
+                        help="statistical check: disagreement probability bound (default "
+                        f"{D.epsilon:g}; 0 skips)")
+    parser.add_argument("--delta", type=float, default=D.delta,
+                        help=f"statistical check: 1 - confidence (default {D.delta:g})")
+    parser.add_argument("--mean-length", type=float, default=D.mean_length,
+                        help="statistical check: mean of the geometric word lengths (default "
+                        f"{D.mean_length:g}, well past distillation's walks)")
+    parser.add_argument("--max-length", type=int, default=D.max_length,
+                        help=f"statistical check: longest word drawn (default {D.max_length})")
+    parser.add_argument("--robustness-steps", type=int, default=D.robustness_steps,
+                        help=f"length of the long runs (default {D.robustness_steps}; 0 skips)")
     parser.add_argument("--extract", action="store_true",
                         help="also extract a Moore machine with L* (written to "
                         "MODEL_DIR/extracted/NAME.json, drawable with `clare show`)")
@@ -41,7 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="sentences per state for NL initialisation (JSON object or "
                         "'state: sentence' lines)")
     parser.add_argument("--task", action="append", metavar="NAME",
-                        help="check only this automaton of the family (repeatable)")
+                        help="check only this automaton of the family (repeatable); with "
+                        "--model: a task file to check the model against (repeatable)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random walks")
     parser.add_argument("--threads", type=int, default=1,
                         help="torch threads (default 1: with one core busy, a pool of two made "
@@ -59,24 +72,85 @@ def _config(args: argparse.Namespace):
                          "--max-length >= 1")
     if args.epsilon and not (0 < args.epsilon < 1 and 0 < args.delta < 1):
         raise UsageError("--epsilon and --delta must lie in (0, 1)")
+    if args.mean_length < 1:
+        raise UsageError("--mean-length must be >= 1")
     return SuiteConfig(
         depth=args.depth or None, epsilon=args.epsilon or None, delta=args.delta,
-        max_length=args.max_length, extract=args.extract,
+        mean_length=args.mean_length, max_length=args.max_length, extract=args.extract,
         robustness_steps=args.robustness_steps or None, seed=args.seed,
     )
 
 
+def _sentences(args: argparse.Namespace) -> dict[str, list[str]] | None:
+    if not args.init_sentences:
+        return None
+    from clare.verify.robustness import load_sentences
+
+    return load_sentences(args.init_sentences)
+
+
+def load_factory(spec: str):
+    """``package.module:factory`` -> the factory's return value (the current directory is
+    searched first, as ``python -m`` would)."""
+    import importlib
+    import os
+
+    module, sep, name = spec.partition(":")
+    if not sep or not module or not name.isidentifier():
+        raise UsageError(f"--model {spec!r}: expected package.module:factory")
+    if os.getcwd() not in sys.path:
+        sys.path.insert(0, os.getcwd())
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as err:
+        raise UsageError(f"--model {spec!r}: cannot import {module!r} ({err})",
+                         hint="run from the directory that holds the package, or install it"
+                         ) from None
+    factory = getattr(mod, name, None)
+    if not callable(factory):
+        raise UsageError(f"--model {spec!r}: {module!r} has no callable {name!r}")
+    return factory()
+
+
+def run_model(args: argparse.Namespace, config, sentences) -> int:
+    """``clare verify --model MODULE:FACTORY --task FILE...``."""
+    from clare.threads import torch_threads
+    from clare.verify import certificate
+    from clare.verify.api import check, load_automaton
+
+    if args.model_dir:
+        raise UsageError("give MODEL_DIR or --model, not both")
+    if not args.task:
+        raise UsageError("--model needs --task FILE (the task file to check the model against)")
+    automata = [load_automaton(path) for path in args.task]
+    with torch_threads(args.threads):
+        model = load_factory(args.model)
+        reports = [check(model, a, sentences=sentences, **config.to_dict()) for a in automata]
+    cert = certificate.bundle([r.certificate(model=f"factory:{args.model}") for r in reports])
+    if args.certificate:
+        certificate.write(cert, Path(args.certificate))
+    if args.json:
+        sys.stdout.write(json.dumps(cert, indent=2) + "\n")
+    else:
+        print(certificate.summary(cert))
+        if args.certificate:
+            print(f"certificate: {args.certificate}")
+    return 0 if cert["passed"] else 1
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.threads < 1:
+        raise UsageError("--threads must be >= 1")
+    if args.model:
+        return run_model(args, _config(args), _sentences(args))
+    if not args.model_dir:
+        raise UsageError("give a MODEL_DIR, or --model MODULE:FACTORY --task FILE")
     model_dir = Path(args.model_dir)
     if not model_dir.is_dir():
         raise UsageError(f"{model_dir}: no such model directory",
                          hint="create one with `clare distill TASK_FILES... -o MODEL_DIR`")
     config = _config(args)
-    sentences = None
-    if args.init_sentences:
-        from clare.verify.robustness import load_sentences
-
-        sentences = load_sentences(args.init_sentences)
+    sentences = _sentences(args)
     if args.threads < 1:
         raise UsageError("--threads must be >= 1")
     from clare.distill.tracker import Tracker

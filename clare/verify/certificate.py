@@ -62,8 +62,24 @@ def certificate(
         "encoder": encoder,
         "passed": all(v.passed for v in verdicts),
         "checks": [v.to_dict() for v in verdicts],
+        "starts": per_start(verdicts),
         **({"extra": extra} if extra else {}),
     }
+
+
+def per_start(verdicts: Sequence[Verdict]) -> list[dict[str, Any]]:
+    """One row per start (initial state, each NL-initialisation sentence): every method's result
+    there (True: passed; else the step of its counterexample)."""
+    rows: dict[str, dict[str, Any]] = {}
+    for v in verdicts:
+        for r in v.counts.get("per_start", []):
+            key = json.dumps(r["start"], sort_keys=True)
+            row = rows.setdefault(key, {"start": r["start"], "passed": True})
+            cex = r.get("counterexample")
+            row[v.method] = True if r.get("passed", cex is None) else (
+                cex["step"] if cex else False)
+            row["passed"] = row["passed"] and row[v.method] is True
+    return list(rows.values())
 
 
 def bundle(certificates: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -107,4 +123,13 @@ def summary(cert: dict[str, Any]) -> str:
             else:
                 cex = Counterexample.from_dict(check["counterexample"])
                 lines.append(f"  FAIL  {check['method']}: {cex.describe()}{took}")
+        failed = [r for r in c.get("starts", []) if not r["passed"]]
+        if failed:
+            lines.append(f"  {len(failed)} of {len(c['starts'])} start(s) failed:")
+            for r in failed:
+                where = ("initial state" if r["start"] is None else
+                         f"{r['start']['state']!r} from {r['start']['sentence']!r}")
+                methods = ", ".join(f"{m} at step {r[m]}" for m in r
+                                    if m not in ("start", "passed") and r[m] is not True)
+                lines.append(f"    {where}: {methods}")
     return "\n".join(lines)

@@ -99,7 +99,7 @@ def _aalpy_classes():
                      extra_states: int, conformance_words: int, seed: int):
             super().__init__(alphabet, sul)
             self.pair, self.start, self.extra_states = pair, start, extra_states
-            self.conformance_words, self.seed = conformance_words, seed
+            self.walks_per_state, self.seed = conformance_words, seed
             self.real: Counterexample | None = None
             self.walk_words = 0
             self.rounds = 0
@@ -107,7 +107,7 @@ def _aalpy_classes():
             self.conformance_words = 0
 
         def conformance_words_left(self) -> bool:
-            return self.conformance_words > 0 and self.walk_words == 0
+            return self.walks_per_state > 0 and self.walk_words == 0
 
         def find_cex(self, hypothesis):
             self.rounds += 1
@@ -118,7 +118,7 @@ def _aalpy_classes():
                 cex, n = conformance(self.pair, self.start, self.extra_states)
                 self.conformance_words += n["words"]
                 if cex is None and self.conformance_words_left():
-                    cex, n = walk_conformance(self.pair, self.start, self.conformance_words,
+                    cex, n = walk_conformance(self.pair, self.start, self.walks_per_state,
                                               self.seed)
                     self.walk_words += n["words"]
                 if cex is None:

@@ -49,14 +49,14 @@ class SuiteConfig:
     depth: int | None = DEPTH
     epsilon: float | None = EPSILON
     delta: float = DELTA
-    mean_length: float = MEAN_LENGTH
+    mean_length: float | None = MEAN_LENGTH
     max_length: int = MAX_LENGTH
     run_fraction: float = RUN_FRACTION
     run_mean: float = RUN_MEAN
     extract: bool = False
     robustness_steps: int | None = ROBUSTNESS_STEPS
     robustness_words: int = ROBUSTNESS_WORDS
-    dwell_mean: float = DWELL_MEAN
+    dwell_mean: float | None = DWELL_MEAN
     extra_states: int = EXTRA_STATES
     conformance_words: int = CONFORMANCE_WORDS
     seed: int = SEED
@@ -70,8 +70,11 @@ class SuiteConfig:
             bad.append("0 < epsilon < 1")
         if not 0 < self.delta < 1:
             bad.append("0 < delta < 1")
-        if self.mean_length < 1 or self.max_length < 1 or self.run_mean < 1 or self.dwell_mean < 1:
-            bad.append("mean_length, max_length, run_mean, dwell_mean >= 1")
+        if self.mean_length is not None and self.mean_length < 1:
+            bad.append("mean_length >= 1 (or None: uniform lengths)")
+        if self.max_length < 1 or self.run_mean < 1 or (
+                self.dwell_mean is not None and self.dwell_mean < 1):
+            bad.append("max_length, run_mean, dwell_mean >= 1")
         if not 0 <= self.run_fraction <= 1 or not 0 <= self.noise <= 1:
             bad.append("run_fraction and noise in [0, 1]")
         if self.robustness_steps is not None and self.robustness_steps < 0:

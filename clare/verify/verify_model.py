@@ -20,9 +20,12 @@ def verify_tracker(
     config: SuiteConfig,
     sentences: dict[str, list[str]] | None = None,
     tasks: Sequence[str] | None = None,
+    sentences_by_task: dict[str, dict[str, list[str]]] | None = None,
 ) -> tuple[dict[str, Any], dict[str, Extraction]]:
     """Run the suite on each automaton of ``tracker``'s family (or only ``tasks``); returns the
-    certificate bundle and the extracted machines by automaton name."""
+    certificate bundle and the extracted machines by automaton name. ``sentences`` (state ->
+    sentences, every automaton) or ``sentences_by_task`` (automaton name -> that) are the
+    NL-initialisation starts of every check, with a result per sentence in the certificate."""
     automata = tracker.automata()
     if tasks:
         unknown = sorted(set(tasks) - {a.name for a in automata})
@@ -36,7 +39,8 @@ def verify_tracker(
     for a in automata:
         pair = Pair(a, TrackerSUL(tracker, a))
         found: list[Extraction] = []
-        verdicts = run(pair, config, sentences, found)
+        given = sentences if sentences_by_task is None else sentences_by_task.get(a.name)
+        verdicts = run(pair, config, given, found)
         if found:
             extracted[a.name] = found[0]
         certs.append(certificate.certificate(

@@ -4,6 +4,8 @@ the brute-force oracle the checkers' property tests compare with."""
 from __future__ import annotations
 
 import itertools
+import sys
+from pathlib import Path
 
 import pytest
 from hypothesis import strategies as st
@@ -13,6 +15,9 @@ from clare.automata.guards import TRUE, AllOf, Has, Not, NotHas
 from clare.threads import torch_threads
 from clare.verify import strategies as cst
 from clare.verify.sul import DFASUL
+
+# test modules import helpers of this folder (external_models) under --import-mode=importlib
+sys.path.insert(0, str(Path(__file__).parent))
 
 FLAG_EVENTS = ("found_flag", "spotted_enemy", "on_base", "flag_dropped")
 

@@ -6,6 +6,8 @@ API clare checks (``initial_hidden(batch)``, ``step_hidden``, ``decode``), no se
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import torch
 from torch import nn
@@ -83,6 +85,13 @@ def walks(rng: np.random.Generator, n: int, length: int, variant: str) -> np.nda
 def train(variant: str = "good", hidden: int = 32, steps: int = 600, seed: int = 0) -> FlagRNN:
     """Adam (lr 0.01) on cross-entropy at every step of batches of 64 walks; ``short``: walks of
     1..4 steps, else 8..40 steps."""
+    from clare.threads import torch_threads
+
+    with torch_threads(1):  # tiny ops: a thread pool only spins on a busy machine
+        return _train(variant, hidden, steps, seed)
+
+
+def _train(variant: str, hidden: int, steps: int, seed: int) -> FlagRNN:
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     model = FlagRNN(hidden)
@@ -105,3 +114,54 @@ def flag_return() -> Automaton:
     from clare.dsl import load_task
 
     return load_task(Path(__file__).parents[2] / "examples" / "tasks" / "flag_return.clare")
+
+
+# factories for `clare verify --model external_models:NAME` (trained once per process)
+@functools.cache
+def good() -> FlagRNN:
+    return train("good")
+
+
+@functools.cache
+def short() -> FlagRNN:
+    return train("short", steps=300)
+
+
+@functools.cache
+def missing() -> FlagRNN:
+    return train("missing", steps=400)
+
+
+class OffManifold:
+    """flag_return's exact emulator with NL initialisation, except that the sentences it was
+    never given (not a state's description) land h0 off the trained manifold: the one-hot of the
+    right state plus 0.6 on each other state. It decodes the right state at step 0, and leaves
+    it on the next event that any of those other states would take (from idle_at_base, the
+    absorbing state, on found_flag)."""
+
+    takes_sentences = True
+
+    def __init__(self) -> None:
+        from clare.verify.emulator import DFAEmulator
+
+        self.a = flag_return()
+        self.emulator = DFAEmulator(self.a)
+        self.grounded = {s.description: i for i, s in enumerate(self.a.states)}
+        self.unseen = {text: i for i, s in enumerate(self.a.states) for text in s.paraphrases}
+
+    def initial_hidden(self, batch: int, sentence: str | None = None) -> torch.Tensor:
+        if sentence is None or sentence in self.grounded:
+            return self.emulator.initial_hidden(batch, sentence)
+        h = torch.full((batch, self.a.num_states), 0.6)
+        h[:, self.unseen[sentence]] = 1.0
+        return h
+
+    def step_hidden(self, h: torch.Tensor, events: torch.Tensor) -> torch.Tensor:
+        return self.emulator.step_hidden(h, events)
+
+    def decode(self, h: torch.Tensor) -> torch.Tensor:
+        return self.emulator.decode(h)
+
+
+def off_manifold() -> OffManifold:
+    return OffManifold()
