@@ -18,6 +18,7 @@ Prints, per model and method: detected or not, seconds, counterexample length (A
 clare's after shrinking).
 
     .venv/bin/python benchmarks/external_rnn.py [--hidden 64] [--steps 600] [--seed 0]
+                                                [--variants good short missing]
 """
 
 from __future__ import annotations
@@ -49,7 +50,9 @@ def aalpy_spec(a):
     for q, st in enumerate(states):
         for letter in LETTERS:
             st.transitions[letter] = states[a.step(q, dict(zip(EVENTS, letter, strict=True)))]
-    return MooreMachine(states[a.initial], states)
+    machine = MooreMachine(states[a.initial], states)
+    machine.compute_prefixes()  # the W-method oracle reads state.prefix
+    return machine
 
 
 def aalpy_sul(model, a):
@@ -111,7 +114,7 @@ def run_clare(model, a):
     c = x.verdict.counterexample
     rows.append(("clare L* extraction (defaults)", c is not None, time.perf_counter() - t0,
                  None if c is None else len(c.word)))
-    return rows
+    return rows, report.counterexample
 
 
 def main() -> None:
@@ -119,18 +122,24 @@ def main() -> None:
     ap.add_argument("--hidden", type=int, default=64)
     ap.add_argument("--steps", type=int, default=600)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--variants", nargs="+", default=["good", "short", "missing"],
+                    choices=["good", "short", "missing"])
     args = ap.parse_args()
     torch.set_num_threads(1)
     a = flag_return()
     print("| model | method | detected | seconds | counterexample steps |")
     print("|---|---|---|---|---|")
-    for variant in ("good", "short", "missing"):
+    for variant in args.variants:
         t0 = time.perf_counter()
         model = train(variant, hidden=args.hidden, steps=args.steps, seed=args.seed)
         print(f"| {variant} | (training) | | {time.perf_counter() - t0:.1f} | |", flush=True)
-        for name, found, secs, length in run_clare(model, a) + run_aalpy(model, a):
+        clare_rows, cex = run_clare(model, a)
+        rows = clare_rows + run_aalpy(model, a)
+        for name, found, secs, length in rows:
             print(f"| {variant} | {name} | {'yes' if found else 'no'} | {secs:.2f} | "
                   f"{'' if length is None else length} |", flush=True)
+        if cex is not None:
+            print(f"|  | clare's counterexample: {cex.describe(0)} | | | |", flush=True)
 
 
 if __name__ == "__main__":
