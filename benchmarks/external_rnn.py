@@ -12,7 +12,9 @@ checked by
 - AALpy, with the model as a one-word-at-a-time ``SUL`` over the 16 event vectors and the spec as
   the hypothesis: ``RandomWalkEqOracle`` (5000 steps, AALpy's default), ``RandomWordEqOracle``
   (500 words of 10..30 steps, its default), ``WMethodEqOracle`` (3 + 2 states), and L* with the
-  random-walk oracle followed by ``bisimilar(learned, spec)``.
+  random-walk oracle (at most 8 learning rounds: on a drifting model each round adds states
+  and queries over 16 letters, and 30 rounds ran for more than 10 minutes) followed by
+  ``bisimilar(learned, spec)``.
 
 Prints, per model and method: detected or not, seconds, counterexample length (AALpy's as found,
 clare's after shrinking).
@@ -95,7 +97,7 @@ def run_aalpy(model, a):
     sul = aalpy_sul(model, a)
     t0 = time.perf_counter()
     learned = run_Lstar(LETTERS, sul, RandomWalkEqOracle(LETTERS, sul, 5000),
-                        automaton_type="moore", print_level=0, max_learning_rounds=30)
+                        automaton_type="moore", print_level=0, max_learning_rounds=8)
     cex = bisimilar(learned, spec, return_cex=True)
     rows.append(("AALpy L* + bisimilar", cex is not None, time.perf_counter() - t0,
                  None if cex is None else len(cex)))

@@ -15,7 +15,8 @@ Hypothesis' "shrink passes" over a choice sequence; here the choices are the ste
 After each round that finds smaller failing candidates, the best one is confirmed on the system
 (:meth:`Pair.counterexample`, re-run alone) and, when several single-step or single-event
 deletions all fail, their union is tried too. It stops when no candidate fails (the word is then
-*locally minimal*: no single step or event can be dropped), then an exhaustive search up to the
+*locally minimal*: no single step or event can be dropped; a round or time budget can stop it
+earlier on a word of thousands of steps), then an exhaustive search up to the
 word's length replaces it with a shortest one when that search is cheap.
 """
 
@@ -29,9 +30,14 @@ from clare.verify.pair import Pair
 #: Largest prefix tree searched exhaustively for a shorter counterexample after the passes.
 EXHAUSTIVE_WORDS = 200_000
 #: Most steps (candidates x length) one shrink round runs.
-ROUND_STEPS = 4_000_000
+ROUND_STEPS = 1_000_000
 #: Most rounds.
 MAX_ROUNDS = 400
+#: Wall-clock budget of one shrink (seconds): past it the smallest word so far is kept.
+SECONDS = 60.0
+#: Failing candidates of a round re-run alone before the round gives up (a batched run and a
+#: lone run of a network can round differently near a decision boundary).
+CONFIRM_TRIES = 3
 
 
 def _size(word: np.ndarray) -> tuple[int, int]:
@@ -107,10 +113,17 @@ def _run_batch(pair: Pair, cands: list[np.ndarray], cex: Counterexample) -> np.n
     return first
 
 
-def shrink(pair: Pair, cex: Counterexample, max_rounds: int = MAX_ROUNDS) -> Counterexample:
-    """A locally minimal confirmed counterexample from the same start (module docstring)."""
+def shrink(pair: Pair, cex: Counterexample, max_rounds: int = MAX_ROUNDS,
+           seconds: float = SECONDS) -> Counterexample:
+    """A locally minimal confirmed counterexample from the same start (module docstring);
+    within ``max_rounds`` rounds and ``seconds`` of wall-clock time, else the smallest so far."""
+    import time
+
     best = cex
+    t0 = time.perf_counter()
     for _ in range(max_rounds):
+        if time.perf_counter() - t0 > seconds:
+            break
         word = pair.vectors(best.word)
         if len(word) == 0:
             break
@@ -126,7 +139,7 @@ def shrink(pair: Pair, cex: Counterexample, max_rounds: int = MAX_ROUNDS) -> Cou
         if not smaller:
             break
         found = None
-        for f, _, j in sorted(smaller):
+        for f, _, j in sorted(smaller)[:CONFIRM_TRIES]:
             found = pair.counterexample(cands[j], f, best.start, cex.method)
             if found is not None:
                 break
