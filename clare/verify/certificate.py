@@ -75,9 +75,7 @@ def per_start(verdicts: Sequence[Verdict]) -> list[dict[str, Any]]:
         for r in v.counts.get("per_start", []):
             key = json.dumps(r["start"], sort_keys=True)
             row = rows.setdefault(key, {"start": r["start"], "passed": True})
-            cex = r.get("counterexample")
-            row[v.method] = True if r.get("passed", cex is None) else (
-                cex["step"] if cex else False)
+            row[v.method] = True if r.get("passed") else r.get("step", False)
             row["passed"] = row["passed"] and row[v.method] is True
     return list(rows.values())
 

@@ -102,8 +102,8 @@ def check(
       description, or the initial state alone for a system without sentence input);
     - ``max_words``: a :class:`LimitExceeded` instead of a check visiting more prefix-tree nodes.
 
-    Every start is searched (``counts["per_start"]``: each one's shortest counterexample); the
-    verdict's counterexample is the shortest of all."""
+    Every start is searched (``counts["per_start"]``: the length of each one's shortest
+    counterexample); the verdict's counterexample is the shortest of all."""
     starts = pair.starts() if starts is None else list(starts)
     total = num_words(pair.num_classes, depth) * len(starts)
     if total > max_words:
@@ -120,13 +120,12 @@ def check(
         cex, n = search(pair, depth, start)
         for k in ("words", "steps", "unconfirmed"):
             counts[k] += n[k]
-        if cex is not None:  # shortest already; drop the events it does not need
-            cex = shrink(pair, cex)
         results.append({"start": None if start is None else start.to_dict(),
-                        "passed": cex is None,
-                        "counterexample": None if cex is None else cex.to_dict()})
+                        "passed": cex is None, "step": None if cex is None else cex.step})
         if cex is not None and (best is None or cex.step < best.step):
             best = cex
+    if best is not None:  # shortest already; drop the events it does not need
+        best = shrink(pair, best)
     counts["per_start"] = results
     counts["seconds"] = round(time.perf_counter() - t0, 3)
     return Verdict(

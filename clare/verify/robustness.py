@@ -89,8 +89,8 @@ def check(
       NL initialisation; default ``pair.starts()``;
     - ``noise``: probability of each event the spec does not read; ``seed``: the random stream.
 
-    The counterexample is the shortest (after shrinking) over the starts; ``counts["per_start"]``
-    has each start's result."""
+    The counterexample is the earliest over the starts, shrunk; ``counts["per_start"]`` has each
+    start's result (the step of its confirmed divergence, before shrinking)."""
     starts = pair.starts() if starts is None else list(starts)
     sampler = WalkSampler(pair, noise=noise)
     rng = np.random.default_rng(seed)
@@ -133,17 +133,17 @@ def check(
         cex, u = pair.first_confirmed(words[rows], f, start, "robustness")
         unconfirmed += u
         found_at = int(f[f >= 0].min()) if (f >= 0).any() else None
-        if cex is not None:
-            cex = shrink(pair, cex)
         per_start.append({
             "start": None if start is None else start.to_dict(),
             "words_agreeing": int((f < 0).sum()),
             "first_divergence": found_at,
             "passed": cex is None,
-            "counterexample": None if cex is None else cex.to_dict(),
+            "step": None if cex is None else cex.step,  # confirmed, before shrinking
         })
         if cex is not None and (best is None or cex.step < best.step):
             best = cex
+    if best is not None:  # only the reported one: a shrink of a long word takes seconds
+        best = shrink(pair, best)
     counts = {
         "words": k * len(starts),
         "steps": k * len(starts) * steps,

@@ -66,8 +66,9 @@ def check(
     - ``noise``: probability of each event the spec does not read; ``seed``: the random stream;
       ``batch``: words run at once.
 
-    Returns a :class:`Verdict` whose counterexample (shrunk, confirmed) is the shortest over the
-    starts; ``counts["per_start"]`` has each start's words and first failure."""
+    Returns a :class:`Verdict` whose counterexample (confirmed) is the earliest over the starts,
+    shrunk; ``counts["per_start"]`` has each start's words and the step of its first confirmed
+    failure (before shrinking)."""
     starts = pair.starts() if starts is None else list(starts)
     n = sample_size(epsilon, delta)
     per_start = math.ceil(n / len(starts))
@@ -94,11 +95,11 @@ def check(
             left -= b
             cex, u = pair.first_confirmed(words, first, start, "statistical")
             unconfirmed += u
-        if cex is not None:
-            cex = shrink(pair, cex)
-            if found is None or (cex.step, len(cex.word)) < (found.step, len(found.word)):
-                found = cex
+        if cex is not None and (found is None or cex.step < found.step):
+            found = cex
         results.append(_start_result(start, drawn, cex))
+    if found is not None:  # only the reported one is shrunk
+        found = shrink(pair, found)
     params = {
         "epsilon": epsilon,
         "delta": delta,
@@ -147,7 +148,7 @@ def _start_result(start: Start | None, words: int, cex: Counterexample | None) -
     """One start's line of ``counts["per_start"]``."""
     return {"start": None if start is None else start.to_dict(), "words": words,
             "passed": cex is None,
-            "counterexample": None if cex is None else cex.to_dict()}
+            "step": None if cex is None else cex.step}  # confirmed, before shrinking
 
 
 def counterexample(pair: Pair, epsilon: float, delta: float, **kw) -> Counterexample | None:
