@@ -147,11 +147,9 @@ def run_command(args: argparse.Namespace, config: Any) -> int:
 
     if args.extract:
         raise UsageError("--extract is not offered for bundles", hint="extract from MODEL_DIR")
-    sentences = None
-    if args.init_sentences:
-        from clare.verify.robustness import load_sentences
+    from clare.commands.verify import _sentences
 
-        sentences = load_sentences(args.init_sentences)
+    sentences = _sentences(args)
     root = Path(args.model_dir)
     docs = []
     for engine in ("numpy", "onnx"):
