@@ -17,6 +17,7 @@ runs every one of them ten times longer.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, settings
@@ -66,3 +67,45 @@ def slow_scale(pytestconfig: pytest.Config) -> float:
     """The scale of slow tests: 1.0 (full size) unless ``--slow-scale``/``CLARE_SLOW_SCALE``."""
     scale = _scale(pytestconfig)
     return 1.0 if scale is None else scale
+
+
+# -- a tiny distilled model (test encoder hash-32) and its exported bundle, per session; the
+# export and runtime tests share them ---------------------------------------------------------
+
+EXPORT_TASKS = [Path(__file__).resolve().parents[1] / "examples" / "tasks" / f"{name}.clare"
+                for name in ("flag_return", "flag_defend")]
+
+
+@pytest.fixture(scope="session")
+def tiny_model(tmp_path_factory):
+    from clare.distill.dataset import DataConfig
+    from clare.distill.runner import distill
+    from clare.distill.train import TrainConfig
+    from clare.distill.walks import WalkConfig
+    from clare.dsl import load_task
+
+    out = tmp_path_factory.mktemp("tiny") / "model"
+    distill([load_task(p) for p in EXPORT_TASKS], out, encoder="hash-32",
+            data=DataConfig(walks=WalkConfig(walks=200), val_walks=40),
+            train=TrainConfig(max_steps=60, eval_every=30, batch_size=32, decoder_hidden=32,
+                              threads=1),
+            cache_dir=tmp_path_factory.mktemp("cache"))
+    return out
+
+
+@pytest.fixture(scope="session")
+def small_parity():
+    from clare.export import ParityConfig
+
+    return ParityConfig(steps=2000, length=40, depth=3)
+
+
+@pytest.fixture(scope="session")
+def tiny_bundle(tiny_model, small_parity, tmp_path_factory):
+    from clare.export import export
+
+    out = tmp_path_factory.mktemp("bundle") / "bundle"
+    with pytest.MonkeyPatch.context() as mp:  # session scope: never the user's cache
+        mp.setenv("CLARE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "clare-cache"))
+        export(tiny_model, out, small_parity)
+    return out
