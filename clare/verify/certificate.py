@@ -75,7 +75,9 @@ def per_start(verdicts: Sequence[Verdict]) -> list[dict[str, Any]]:
         for r in v.counts.get("per_start", []):
             key = json.dumps(r["start"], sort_keys=True)
             row = rows.setdefault(key, {"start": r["start"], "passed": True})
-            row[v.method] = True if r.get("passed") else r.get("step", False)
+            result = True if r.get("passed") else r.get("step", False)
+            if row.get(v.method, True) is True:  # a method's second verdict keeps the first failure
+                row[v.method] = result
             row["passed"] = row["passed"] and row[v.method] is True
     return list(rows.values())
 
@@ -93,7 +95,10 @@ def counterexamples(cert: dict[str, Any]) -> list[Counterexample]:
 
 
 def write(cert: dict[str, Any], path: str | Path) -> None:
-    Path(path).write_text(json.dumps(cert, indent=2) + "\n", encoding="utf-8")
+    """Write atomically (temp file + rename): a crash never leaves half a certificate."""
+    from clare.outputs import write_text
+
+    write_text(path, json.dumps(cert, indent=2) + "\n", what="certificate")
 
 
 def read(path: str | Path) -> dict[str, Any]:

@@ -70,7 +70,10 @@ def test_certificate_document_has_every_documented_field(flag_return_automaton):
     cert = certificate.certificate(a, verdicts, model="sha256:m", encoder="hash-8",
                                    extra={"note": 1})
     assert set(cert) == {"schema", "created", "clare_version", "automaton", "model",
-                         "encoder", "passed", "checks", "extra"}
+                         "encoder", "passed", "checks", "starts", "extra"}
+    # one row per start; a start fails when any method's verdict failed there
+    assert cert["starts"] == certificate.per_start(verdicts)
+    assert [r["passed"] for r in cert["starts"]] == [False, False, False, True]
     assert cert["schema"] == "clare.certificate/1" and cert["clare_version"] == __version__
     created = dt.datetime.fromisoformat(cert["created"])
     assert created.utcoffset() == dt.timedelta(0)  # UTC, explicitly
@@ -109,7 +112,12 @@ def test_single_certificate_counterexamples_and_summary(flag_return_automaton):
     assert lines[0] == f"flag_return ({h[:19]}...): FAILED"
     assert lines[1] == f"  FAIL  exhaustive: {verdicts[0].counterexample.describe()} [0.50 s]"
     assert lines[2] == f"  ok    exhaustive: {verdicts[1].statement}"
-    assert len(lines) == 3
+    # the per-start table: the failing verdict's step survives the passing verdict of the same
+    # method (a row reads "at step N", never an empty reason)
+    assert lines[3:] == ["  3 of 4 start(s) failed:",
+                         "    initial state: exhaustive at step 2",
+                         "    'explore' from None: exhaustive at step 2",
+                         "    'navigate_home' from None: exhaustive at step 1"]
     passed = certificate.certificate(a, verdicts[1:])
     passed["automaton"]["name"] = ""
     assert certificate.summary(passed).splitlines()[0] == f"automaton ({h[:19]}...): PASSED"

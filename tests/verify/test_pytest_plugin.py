@@ -30,7 +30,12 @@ def test_clare_check_fails_a_test_with_the_counterexample(clare_check, flag_retu
 
 def test_clare_settings_default_to_the_documented_values(clare_settings):
     # this suite is run without --clare-* options
-    assert clare_settings == {"depth": 4, "epsilon": 0.01, "delta": 0.001}
+    from clare.verify.settings import DEFAULTS
+
+    # the default suite's values, defined once in clare.verify.settings and pinned here
+    assert clare_settings == {"depth": DEFAULTS.depth, "epsilon": DEFAULTS.epsilon,
+                              "delta": DEFAULTS.delta} == {"depth": 6, "epsilon": 1e-3,
+                                                           "delta": 1e-3}
 
 
 TASK = Path(__file__).resolve().parents[2] / "examples" / "tasks" / "flag_return.clare"
