@@ -13,6 +13,7 @@ import numpy as np
 
 from clare.automata import guards as g
 from clare.automata.automaton import MAX_READ_EVENTS, Automaton
+from clare.automata.paths import distance_to_accept
 from clare.dsl import ast
 from clare.dsl.compiler import guards_of, to_guard, transition_guards
 from clare.dsl.diagnostics import Diagnostic, make
@@ -121,10 +122,6 @@ def _check_graph(task: ast.Task, a: Automaton, warn) -> None:
     reach = np.zeros(n, dtype=bool)
     reach[a.initial] = True
     queue = deque([a.initial])
-    preds: list[set[int]] = [set() for _ in range(n)]
-    for q in range(n):
-        for t in set(table[q].tolist()):
-            preds[t].add(q)
     while queue:
         q = queue.popleft()
         for t in set(table[q].tolist()):
@@ -144,16 +141,7 @@ def _check_graph(task: ast.Task, a: Automaton, warn) -> None:
         warn("W102", "no state is accepting, so the task can never be completed",
              task.section_span("ACCEPTING"), "list the final state(s) in ACCEPTING")
     else:
-        live = np.zeros(n, dtype=bool)
-        queue = deque(accepting)
-        for q in accepting:
-            live[q] = True
-        while queue:
-            q = queue.popleft()
-            for p in preds[q]:
-                if not live[p]:
-                    live[p] = True
-                    queue.append(p)
+        live = distance_to_accept(a) < n
         for q in range(n):
             if reach[q] and not live[q]:
                 name = a.states[q].name

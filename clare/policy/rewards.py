@@ -6,7 +6,7 @@ robot: the distance to the object the state's skill moves to or holds around
 over an existing scenario needs no new reward code:
 
 * progress is measured on the automaton: ``d(q)``, the number of steps from state q to an
-  accepting state (:func:`distance_to_accept`);
+  accepting state (:func:`clare.automata.paths.distance_to_accept`);
 * reward of robot i for one step from world s to s' while the team's segment works on sub-task
   ``k``::
 
@@ -22,14 +22,10 @@ The forward / regress terms are team terms (team events move a connected compone
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 import torch
-
-from clare.automata.automaton import Automaton
-from clare.errors import SimulationError
 
 
 @dataclass(frozen=True)
@@ -50,57 +46,6 @@ class RewardConfig:
     collision_cost: float = 0.02
     #: only the success bonus (the vanilla single-stage baseline, thesis figure 4.14)
     sparse: bool = False
-
-
-def distance_to_accept(automaton: Automaton) -> np.ndarray:
-    """``d[q]``: fewest steps from state q to an accepting state (``num_states`` where none is
-    reachable), by breadth-first search backwards over the explicit transition table."""
-    n = automaton.num_states
-    table = np.asarray(automaton.table)
-    preds: list[set[int]] = [set() for _ in range(n)]
-    for q in range(n):
-        for t in table[q]:
-            preds[int(t)].add(q)
-    d = np.full(n, n, dtype=np.int64)
-    todo: deque[int] = deque()
-    for q in automaton.accepting:
-        d[q] = 0
-        todo.append(q)
-    while todo:
-        q = todo.popleft()
-        for p in preds[q]:
-            if d[p] > d[q] + 1:
-                d[p] = d[q] + 1
-                todo.append(p)
-    return d
-
-
-def shortest_word(automaton: Automaton, target: int) -> list[frozenset[str]]:
-    """A shortest word from the initial state to ``target`` (each step the set of true events),
-    over the alphabet's class representatives; SimulationError when it is unreachable."""
-    table = np.asarray(automaton.table)
-    reps = automaton.alphabet.representatives
-    prev: dict[int, tuple[int, int] | None] = {automaton.initial: None}
-    todo = deque([automaton.initial])
-    while todo:
-        q = todo.popleft()
-        if q == target:
-            break
-        for c, t in enumerate(table[q]):
-            t = int(t)
-            if t not in prev:
-                prev[t] = (q, c)
-                todo.append(t)
-    if target not in prev:
-        raise SimulationError(f"state {automaton.states[target].name!r} of task "
-                              f"{automaton.name!r} is unreachable")
-    word = []
-    q = target
-    while prev[q] is not None:
-        p, c = prev[q]
-        word.append(reps[c])
-        q = p
-    return word[::-1]
 
 
 def subtask_costs(scenario, names: tuple[str, ...], which: torch.Tensor) -> torch.Tensor:

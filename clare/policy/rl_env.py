@@ -33,14 +33,9 @@ import numpy as np
 import torch
 
 from clare.automata.automaton import Automaton
+from clare.automata.paths import distance_to_accept, shortest_word
 from clare.errors import SimulationError
-from clare.policy.rewards import (
-    RewardConfig,
-    distance_to_accept,
-    shortest_word,
-    subtask_costs,
-    subtask_reward,
-)
+from clare.policy.rewards import RewardConfig, subtask_costs, subtask_reward
 from clare.policy.scenarios import scenario_class
 from clare.policy.team_events import TeamEvents
 from clare.policy.tracking import event_columns
@@ -78,7 +73,11 @@ def hidden_table(tracker, automata: list[Automaton]) -> list[torch.Tensor]:
         rows = []
         for q in range(a.num_states):
             h = tracker.start(ctx, None, 1)
-            for step in shortest_word(a, q):
+            word = shortest_word(a, q)
+            if word is None:
+                raise SimulationError(f"state {a.states[q].name!r} of task {a.name!r} is "
+                                      "unreachable")
+            for step in word:
                 h = tracker.advance(h, tracker.vector(step)[None], ctx)
             rows.append(h[0])
         out.append(torch.stack(rows))

@@ -7,12 +7,8 @@ import pytest
 import torch
 from handmade import task
 
-from clare.policy.rewards import (
-    RewardConfig,
-    distance_to_accept,
-    shortest_word,
-    subtask_reward,
-)
+from clare.automata.paths import distance_to_accept, shortest_word
+from clare.policy.rewards import RewardConfig, subtask_reward
 from clare.policy.runner import make_scenario_env
 from clare.policy.scenarios import NAMES
 from clare.policy.team_events import TeamEvents
