@@ -1,0 +1,71 @@
+"""No behaviour change: a tiny seeded ``clare pipeline`` run gives the same model and certificate.
+
+The pipeline's refactors (typed stage values, stage functions, defaults defined once, progress
+bars) must not change what it computes. This test pins, for one tiny deterministic run (hash
+encoder, 40 steps, one refinement round, small checks; ~15 s on one core), the sha256 of the
+model's weights and the sha256 of the certificate with its run-dependent fields removed
+(``created``, ``seconds``, ``clare_version`` and ``extra``, the model directory's path).
+
+GOLDEN below is the one place the recorded values live. A change that alters training or
+verification *on purpose* updates them in a commit that says why; regenerate with::
+
+    .venv/bin/python tests/verify/test_pipeline_golden.py      # prints the two values
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[2]
+TASKS = [str(ROOT / "examples/tasks/flag_return.clare"),
+         str(ROOT / "examples/tasks/flag_defend.clare")]
+ARGS = ["--encoder", "hash-32", "--budget", "1000", "--max-steps", "40", "--walks", "100",
+        "--depth", "2", "--epsilon", "0.1", "--delta", "0.1", "--robustness-steps", "50",
+        "--refine-rounds", "1", "--seed", "0"]
+
+#: recorded on 418aaef (before issue 15's refactors), twice, the same both times
+GOLDEN = {
+    "exit": 1,
+    "model": "sha256:d8f3cf061f782800bae0cbac1d6d4b44d845bd0b0eda3bc6579c725f73cc27ed",
+    "certificate": "3c04185497b440627d672627029e9380c1c3ae5636629ba5f0efbca730ac9483",
+}
+
+_VOLATILE = ("created", "seconds", "extra", "clare_version")
+
+
+def _stable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _stable(v) for k, v in x.items() if k not in _VOLATILE}
+    if isinstance(x, list):
+        return [_stable(v) for v in x]
+    return x
+
+
+def measure(run: Path) -> dict[str, Any]:
+    """Run the tiny pipeline into ``run`` and return its exit code and two hashes."""
+    from clare.cli import main
+    from clare.verify.certificate import model_hash
+
+    code = main(["pipeline", *TASKS, "-o", str(run), *ARGS])
+    cert = json.loads((run / "certificate.json").read_text(encoding="utf-8"))
+    digest = hashlib.sha256(json.dumps(_stable(cert), sort_keys=True).encode()).hexdigest()
+    return {"exit": code, "model": model_hash(run / "model"), "certificate": digest}
+
+
+def test_tiny_seeded_pipeline_gives_the_recorded_model_and_certificate(tmp_path, monkeypatch):
+    monkeypatch.setenv("CLARE_CACHE_DIR", str(tmp_path / "cache"))
+    assert measure(tmp_path / "run") == GOLDEN
+
+
+if __name__ == "__main__":
+    import os
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ["CLARE_CACHE_DIR"] = str(Path(tmp) / "cache")
+        json.dump(measure(Path(tmp) / "run"), sys.stdout, indent=2)
+        print()
