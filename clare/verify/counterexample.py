@@ -123,3 +123,11 @@ class Verdict:
             else self.counterexample.to_dict(),
             **({"extra": self.extra} if self.extra else {}),
         }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Verdict:
+        """The inverse of :meth:`to_dict` (``passed`` follows from the counterexample)."""
+        cex = d.get("counterexample")
+        return cls(d["method"], dict(d.get("parameters", {})), dict(d.get("counts", {})),
+                   None if cex is None else Counterexample.from_dict(cex),
+                   d.get("statement", ""), dict(d.get("extra", {})))

@@ -13,10 +13,12 @@ import io
 import json
 import re
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from clare.automata.automaton import Automaton
+from clare.distill.results import EvalPoint
+from clare.verify.certificate import Bundle, Certificate
 from clare.verify.counterexample import Counterexample
 
 RED = "#d62728"
@@ -66,7 +68,7 @@ def svg(dot_source: str) -> str | None:
     return text[text.find("<svg"):]  # drop the XML prologue and DOCTYPE for inlining
 
 
-def curves_png(history: Sequence[dict[str, Any]]) -> bytes | None:
+def curves_png(history: Sequence[EvalPoint]) -> bytes | None:
     """Training curves (loss, accuracies against step) as PNG bytes, or None without history."""
     if not history:
         return None
@@ -75,14 +77,14 @@ def curves_png(history: Sequence[dict[str, Any]]) -> bytes | None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    steps = [h["step"] for h in history]
+    steps = [h.step for h in history]
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.4))
-    ax1.plot(steps, [h.get("train_loss") for h in history], label="train")
+    ax1.plot(steps, [h.train_loss for h in history], label="train")
     for split in ("val", "val_init"):
-        if split in history[0]:
-            ax1.plot(steps, [h[split]["loss"] for h in history], label=split)
-            ax2.plot(steps, [h[split]["state_acc"] for h in history], label=f"{split} state")
-            ax2.plot(steps, [h[split]["walk_acc"] for h in history], "--",
+        if split in history[0].splits:
+            ax1.plot(steps, [h.splits[split].loss for h in history], label=split)
+            ax2.plot(steps, [h.splits[split].state_acc for h in history], label=f"{split} state")
+            ax2.plot(steps, [h.splits[split].walk_acc for h in history], "--",
                      label=f"{split} walk")
     ax1.set_yscale("log")
     ax1.set_xlabel("step")
@@ -120,16 +122,16 @@ def _table_md(rows: Sequence[Row]) -> str:
     return "\n".join(lines)
 
 
-def _check_rows(cert: dict[str, Any]) -> list[tuple[str, str, str, str]]:
+def _check_rows(cert: Certificate) -> list[tuple[str, str, str, str]]:
     rows = []
-    for c in cert["checks"]:
-        params = {k: v for k, v in c["parameters"].items() if k not in ("starts", "distribution")}
-        counts = {k: v for k, v in c["counts"].items() if k not in ("per_start",)}
-        if c["passed"]:
-            result = "passed: " + c["statement"]
+    for v in cert.checks:
+        params = {k: x for k, x in v.parameters.items() if k not in ("starts", "distribution")}
+        counts = {k: x for k, x in v.counts.items() if k not in ("per_start",)}
+        if v.counterexample is None:
+            result = "passed: " + v.statement
         else:
-            result = "COUNTEREXAMPLE: " + Counterexample.from_dict(c["counterexample"]).describe()
-        rows.append((c["method"], json.dumps(params), json.dumps(counts), result))
+            result = "COUNTEREXAMPLE: " + v.counterexample.describe()
+        rows.append((v.method, json.dumps(params), json.dumps(counts), result))
     return rows
 
 
@@ -145,38 +147,96 @@ tr.bad td { background: #fbe3e4; } .pass { color: #1a7f37; font-weight: bold; }
 """
 
 
+@dataclass(frozen=True)
+class StageRecord:
+    """One row of the report's stage table."""
+
+    stage: str
+    status: str
+    seconds: float
+    details: str = ""
+
+
+def _stages(stages: Sequence[StageRecord]) -> tuple[list[str], list[str]]:
+    h = ["<h2>Stages</h2><table><tr><th>stage</th><th>status</th><th>seconds</th>"
+         "<th>details</th></tr>"]
+    md = ["## Stages", "", "| stage | status | seconds | details |", "|---|---|---|---|"]
+    for s in stages:
+        h.append(f"<tr><td>{s.stage}</td><td>{s.status}</td><td>{s.seconds:.1f}</td>"
+                 f"<td>{html.escape(s.details)}</td></tr>")
+        md.append(f"| {s.stage} | {s.status} | {s.seconds:.1f} | {s.details} |")
+    h.append("</table>")
+    md.append("")
+    return h, md
+
+
+def _automaton(a: Automaton, cert: Certificate | None, rollouts: list[tuple[str, list[Row]]],
+               files: Path) -> tuple[list[str], list[str]]:
+    """One automaton's section: verdict, drawing (counterexample path in red), checks, rollouts."""
+    cex = cert.counterexample if cert is not None else None
+    ok = cert is not None and cert.passed
+    digest = cert.automaton.hash if cert else ""
+    h = [f"<h2>{html.escape(a.name)} <span class='{'pass' if ok else 'fail'}'>"
+         f"{'passed' if ok else 'failed'}</span></h2>",
+         f"<p><b>Task:</b> {html.escape(a.task)}<br><b>Automaton hash:</b> "
+         f"<code>{digest}</code></p>"]
+    md = [f"## {a.name}: {'passed' if ok else 'failed'}", "",
+          f"Task: {a.task}", "", f"Automaton hash: `{digest}`" if cert else "", ""]
+    dot_source = highlighted_dot(a, cex)
+    drawing = svg(dot_source)
+    (files / f"{a.name}.dot").write_text(dot_source, encoding="utf-8")
+    if drawing is not None:
+        (files / f"{a.name}.svg").write_text(drawing, encoding="utf-8")
+        h.append(f"<div class='drawing'>{drawing}</div>")
+        md += [f"![{a.name}](report_files/{a.name}.svg)", ""]
+    else:
+        h.append(f"<pre>{html.escape(dot_source)}</pre>")
+        md += ["```dot", dot_source, "```", ""]
+    if cex is not None:
+        h.append(f"<p class='fail'>Counterexample (red path): {html.escape(cex.describe())}</p>")
+        md += [f"**Counterexample** (red path): {cex.describe()}", ""]
+    if cert is not None:
+        h.append("<table><tr><th>method</th><th>parameters</th><th>counts</th>"
+                 "<th>result</th></tr>")
+        md += ["| method | parameters | counts | result |", "|---|---|---|---|"]
+        for method, params, counts, result in _check_rows(cert):
+            h.append(f"<tr><td>{method}</td><td><code>{html.escape(params)}</code></td>"
+                     f"<td><code>{html.escape(counts)}</code></td>"
+                     f"<td>{html.escape(result)}</td></tr>")
+            md.append(f"| {method} | `{params}` | `{counts}` | {result} |")
+        h.append("</table>")
+        md.append("")
+    for caption, rows in rollouts:
+        h.append(f"<h3>{html.escape(caption)}</h3>" + _table_html(rows))
+        md += [f"### {caption}", "", _table_md(rows), ""]
+    return h, md
+
+
 def write(
     out_dir: str | Path,
     automata: Sequence[Automaton],
-    bundle: dict[str, Any],
+    bundle: Bundle,
     rollouts: dict[str, list[tuple[str, list[Row]]]],
-    history: Sequence[dict[str, Any]] = (),
-    stages: Sequence[dict[str, Any]] = (),
+    history: Sequence[EvalPoint] = (),
+    stages: Sequence[StageRecord] = (),
     title: str = "clare pipeline report",
 ) -> tuple[Path, Path]:
     """Write ``report.html`` and ``report.md`` (+ ``report_files/`` for the Markdown images)."""
     out = Path(out_dir)
     files = out / "report_files"
     files.mkdir(parents=True, exist_ok=True)
-    certs = {c["automaton"]["name"]: c for c in bundle["certificates"]}
-    verdict = "PASSED" if bundle["passed"] else "FAILED"
+    certs = {c.automaton.name: c for c in bundle.certificates}
+    verdict = "PASSED" if bundle.passed else "FAILED"
     h: list[str] = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>"
                     f"{html.escape(title)}</title><style>{CSS}</style></head><body>",
                     f"<h1>{html.escape(title)}</h1>",
-                    f"<p>Verification: <span class='{'pass' if bundle['passed'] else 'fail'}'>"
+                    f"<p>Verification: <span class='{'pass' if bundle.passed else 'fail'}'>"
                     f"{verdict}</span></p>"]
     md: list[str] = [f"# {title}", "", f"Verification: **{verdict}**", ""]
     if stages:
-        h.append("<h2>Stages</h2><table><tr><th>stage</th><th>status</th><th>seconds</th>"
-                 "<th>details</th></tr>")
-        md += ["## Stages", "", "| stage | status | seconds | details |", "|---|---|---|---|"]
-        for s in stages:
-            h.append(f"<tr><td>{s['stage']}</td><td>{s['status']}</td><td>{s['seconds']:.1f}</td>"
-                     f"<td>{html.escape(s.get('details', ''))}</td></tr>")
-            md.append(f"| {s['stage']} | {s['status']} | {s['seconds']:.1f} | "
-                      f"{s.get('details', '')} |")
-        h.append("</table>")
-        md.append("")
+        sh, smd = _stages(stages)
+        h += sh
+        md += smd
     png = curves_png(history)
     if png is not None:
         (files / "training.png").write_bytes(png)
@@ -184,50 +244,12 @@ def write(
                  + base64.b64encode(png).decode() + "'>")
         md += ["## Training", "", "![training curves](report_files/training.png)", ""]
     for a in automata:
-        cert = certs.get(a.name)
-        cex = None
-        if cert is not None:
-            found = [c["counterexample"] for c in cert["checks"] if c.get("counterexample")]
-            cex = min((Counterexample.from_dict(c) for c in found), key=lambda c: c.step,
-                      default=None)
-        ok = cert is not None and cert["passed"]
-        h.append(f"<h2>{html.escape(a.name)} <span class='{'pass' if ok else 'fail'}'>"
-                 f"{'passed' if ok else 'failed'}</span></h2>")
-        md += [f"## {a.name}: {'passed' if ok else 'failed'}", ""]
-        h.append(f"<p><b>Task:</b> {html.escape(a.task)}<br><b>Automaton hash:</b> "
-                 f"<code>{cert['automaton']['hash'] if cert else ''}</code></p>")
-        md += [f"Task: {a.task}", "", f"Automaton hash: `{cert['automaton']['hash']}`"
-               if cert else "", ""]
-        dot_source = highlighted_dot(a, cex)
-        drawing = svg(dot_source)
-        (files / f"{a.name}.dot").write_text(dot_source, encoding="utf-8")
-        if drawing is not None:
-            (files / f"{a.name}.svg").write_text(drawing, encoding="utf-8")
-            h.append(f"<div class='drawing'>{drawing}</div>")
-            md += [f"![{a.name}](report_files/{a.name}.svg)", ""]
-        else:
-            h.append(f"<pre>{html.escape(dot_source)}</pre>")
-            md += ["```dot", dot_source, "```", ""]
-        if cex is not None:
-            h.append(f"<p class='fail'>Counterexample (red path): {html.escape(cex.describe())}"
-                     "</p>")
-            md += [f"**Counterexample** (red path): {cex.describe()}", ""]
-        if cert is not None:
-            h.append("<table><tr><th>method</th><th>parameters</th><th>counts</th>"
-                     "<th>result</th></tr>")
-            md += ["| method | parameters | counts | result |", "|---|---|---|---|"]
-            for method, params, counts, result in _check_rows(cert):
-                h.append(f"<tr><td>{method}</td><td><code>{html.escape(params)}</code></td>"
-                         f"<td><code>{html.escape(counts)}</code></td>"
-                         f"<td>{html.escape(result)}</td></tr>")
-                md.append(f"| {method} | `{params}` | `{counts}` | {result} |")
-            h.append("</table>")
-            md.append("")
-        for caption, rows in rollouts.get(a.name, []):
-            h.append(f"<h3>{html.escape(caption)}</h3>" + _table_html(rows))
-            md += [f"### {caption}", "", _table_md(rows), ""]
+        ah, amd = _automaton(a, certs.get(a.name), rollouts.get(a.name, []), files)
+        h += ah
+        md += amd
     h.append("<h2>Certificate</h2><details><summary>certificate.json</summary><pre>"
-             + html.escape(json.dumps(bundle, indent=2)) + "</pre></details></body></html>")
+             + html.escape(json.dumps(bundle.to_dict(), indent=2))
+             + "</pre></details></body></html>")
     md += ["## Certificate", "", "See `certificate.json`.", ""]
     html_path, md_path = out / "report.html", out / "report.md"
     html_path.write_text("\n".join(h), encoding="utf-8")

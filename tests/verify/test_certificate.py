@@ -159,3 +159,45 @@ def test_reading_what_is_not_json_or_has_no_schema_is_a_clear_error(tmp_path):
     p.write_text("{}")
     with pytest.raises(SerializationError, match="x.json: not a clare.certificate/1 document"):
         certificate.read(p)
+
+
+# -- typed values, and files of earlier versions (issue 15, item 1) -----------------------------
+
+DATA = __import__("pathlib").Path(__file__).parent / "data"
+
+
+def test_a_certificate_file_written_before_the_typed_values_loads_and_writes_back_the_same(
+        tmp_path):
+    """certificate_418aaef.json was written by clare at 418aaef (dict-built certificates): it
+    loads as a typed Bundle, and writing that Bundle gives the same JSON document."""
+    path = DATA / "certificate_418aaef.json"
+    old = json.loads(path.read_text(encoding="utf-8"))
+    typed = certificate.load(path)
+    assert isinstance(typed, certificate.Bundle) and typed.passed is old["passed"] is False
+    assert [c.automaton.name for c in typed.certificates] == ["flag_return", "flag_defend"]
+    assert typed.to_dict() == old
+    assert certificate.summary(typed) == certificate.summary(old)
+    first = typed.certificates[0]
+    assert first.counterexample is not None and first.counterexample.step == min(
+        c["counterexample"]["step"] for c in old["certificates"][0]["checks"]
+        if c["counterexample"])
+    certificate.write(typed, tmp_path / "again.json")
+    assert json.loads((tmp_path / "again.json").read_text()) == old
+
+
+def test_typed_certificate_equals_the_dict_one(flag_return_automaton):
+    a = flag_return_automaton
+    verdicts = _verdicts(a)
+    typed = certificate.make(a, verdicts, model="sha256:m", encoder="hash-8")
+    as_dict = typed.to_dict()
+    assert certificate.Certificate.from_dict(as_dict) == typed
+    assert as_dict["starts"] == certificate.per_start(verdicts)
+    assert certificate.Bundle((typed,)).to_dict() == certificate.bundle([as_dict])
+    assert certificate.counterexamples(typed) == [verdicts[0].counterexample]
+
+
+def test_loading_a_malformed_certificate_is_a_clear_error(tmp_path):
+    p = tmp_path / "c.json"
+    p.write_text('{"schema": "clare.certificate/1+bundle", "certificates": [{"checks": 3}]}')
+    with pytest.raises(SerializationError, match="malformed certificate"):
+        certificate.load(p)

@@ -27,7 +27,10 @@ def test_svg_is_inlinable(flag_return_automaton):
 
 
 def test_training_curves_are_a_png():
-    history = [{"step": s, "train_loss": 1 / s,
-                "val": {"loss": 1 / s, "state_acc": 0.5, "walk_acc": 0.2}} for s in (1, 2, 3)]
+    from clare.distill.results import EvalPoint
+
+    history = [EvalPoint.from_dict({"step": s, "train_loss": 1 / s,
+                                    "val": {"loss": 1 / s, "state_acc": 0.5, "walk_acc": 0.2}})
+               for s in (1, 2, 3)]
     assert report.curves_png(history)[:8] == b"\x89PNG\r\n\x1a\n"
     assert report.curves_png([]) is None
