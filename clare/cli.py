@@ -87,6 +87,9 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         if only == name:
             mod = importlib.import_module(f"clare.commands.{module}")
             mod.add_arguments(p)
+            if not any(a.dest == "quiet" for a in p._actions):  # -q: every command's bars off
+                p.add_argument("-q", "--quiet", action="store_true",
+                               help="no progress bars (clare.progress)")
             p.set_defaults(_run=mod.run)
     return parser
 
@@ -100,6 +103,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help(sys.stderr)
         return 2
+    from clare import progress
+
+    progress.set_quiet(getattr(args, "quiet", False))
     try:
         return int(args._run(args))
     except ClareError as err:

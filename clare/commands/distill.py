@@ -22,64 +22,12 @@ HELP = "train a sentence-conditioned GRU that tracks a family of automata"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from clare.distill.dataset import DataConfig
-    from clare.distill.train import TrainConfig
-    from clare.distill.walks import WalkConfig
+    from clare.commands import options
 
-    t, w, d = TrainConfig(), WalkConfig(), DataConfig()
     parser.add_argument("tasks", nargs="+", metavar="TASK_FILE", help="task files (.clare)")
-    parser.add_argument("-o", "--output", required=True, metavar="MODEL_DIR",
-                        help="directory for the model (created; resumed if it holds a run)")
-    parser.add_argument("--encoder", default=None, metavar="NAME",
-                        help="sentence encoder: all-MiniLM-L6-v2 (default), a local model "
-                        "directory, a model id in the local HF cache, or hash-<dim> (tests)")
-    parser.add_argument("--budget", type=float, default=600.0, metavar="SECONDS",
-                        help="wall-clock training budget (default 600)")
-    parser.add_argument("--seed", type=int, default=t.seed, help="random seed (default 0)")
-    parser.add_argument("--steps", type=int, default=t.max_steps, metavar="N",
-                        help=f"most training steps (default {t.max_steps})")
-    parser.add_argument("--batch-size", type=int, default=t.batch_size, metavar="B")
-    parser.add_argument("--lr", type=float, default=t.lr)
-    parser.add_argument("--grounding", type=float, default=t.grounding, metavar="P",
-                        help=f"latent grounding probability per step (default {t.grounding})")
-    parser.add_argument("--loss", choices=("bce", "ce"), default=t.loss)
-    parser.add_argument("--embed-noise", type=float, default=t.embed_noise, metavar="SIGMA",
-                        help="jitter task/sub-task embeddings during training "
-                        f"(default {t.embed_noise})")
-    parser.add_argument("--sentence-mix", type=float, default=t.sentence_mix, metavar="P",
-                        help="mix two training sentences of the same task/sub-task with "
-                        f"probability P per position (default {t.sentence_mix})")
-    parser.add_argument("--weight-decay", type=float, default=t.weight_decay, metavar="W",
-                        help="decoupled weight decay (AdamW; 0 gives plain Adam) "
-                        f"(default {t.weight_decay})")
-    parser.add_argument("--decay", choices=("all", "decoder"), default=t.decay,
-                        help="which weights --weight-decay decays: the read-out (decoder and start "
-                        f"cell) or every weight (default {t.decay})")
-    parser.add_argument("--init-weight", type=float, default=t.init_weight, metavar="MU",
-                        help="weight of the NL-initialisation loss on the start step from every "
-                        f"sub-task sentence (default {t.init_weight})")
-    parser.add_argument("--start-cell", action=argparse.BooleanOptionalAction,
-                        default=t.start_cell,
-                        help="give the start step recurrent weights of its own, apart from the "
-                        "event dynamics; --no-start-cell shares W_h as in the thesis "
-                        f"(default {t.start_cell})")
-    parser.add_argument("--reject-weight", type=float, default=t.reject_weight, metavar="W",
-                        help="weight of the refusal loss on the engine's off-topic and "
-                        "ambiguous sentences (with --sentences; default "
-                        f"{t.reject_weight})")
-    parser.add_argument("--decoder-hidden", type=int, default=t.decoder_hidden, metavar="N")
-    parser.add_argument("--eval-every", type=int, default=t.eval_every, metavar="N")
-    parser.add_argument("--patience", type=int, default=t.patience, metavar="N")
-    parser.add_argument("--threads", type=int, default=t.threads, metavar="N",
-                        help="torch threads (default 1: fastest on a shared 2-core machine)")
-    parser.add_argument("--walks", type=int, default=w.walks, metavar="N",
-                        help=f"training walks per automaton (default {w.walks})")
-    parser.add_argument("--min-length", type=int, default=w.min_length, metavar="N")
-    parser.add_argument("--max-length", type=int, default=w.max_length, metavar="N")
-    parser.add_argument("--random-start", type=float, default=w.random_start, metavar="P",
-                        help="fraction of walks starting from an NL-initialised random state")
-    parser.add_argument("--val-walks", type=int, default=d.val_walks, metavar="N",
-                        help=f"held-out walks per automaton (default {d.val_walks})")
+    options.add_out(parser, "MODEL_DIR", "directory for the model (created; resumed if it holds "
+                    "a run)", required=True)
+    options.add_training(parser)
     parser.add_argument("--paraphrases", metavar="DIR", default=None,
                         help="directory of <task-stem>.toml paraphrase files "
                         "(default: <tasks>/../paraphrases)")
@@ -98,35 +46,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "to the engine's")
     parser.add_argument("--cache-dir", metavar="DIR", default=None,
                         help="embedding cache (default $CLARE_CACHE_DIR or ~/.cache/clare)")
-    parser.add_argument("--refine-rounds", type=int, default=4, metavar="N",
-                        help="counterexample-guided refinement rounds after the first fit "
-                        "(default 4; 0 turns it off; docs/distill.md)")
     parser.add_argument("--restart", action="store_true",
                         help="discard a checkpoint in MODEL_DIR and start over")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress output")
-
-
-def _configs(args: argparse.Namespace):  # noqa: ANN202
-    from clare.distill.dataset import DataConfig
-    from clare.distill.train import TrainConfig
-    from clare.distill.walks import WalkConfig
-
-    walks = WalkConfig(walks=args.walks, min_length=args.min_length, max_length=args.max_length,
-                       random_start=args.random_start if args.grounding > 0 else 0.0)
-    data = DataConfig(walks=walks, val_walks=args.val_walks)
-    train = TrainConfig(
-        seed=args.seed, batch_size=args.batch_size, lr=args.lr, max_steps=args.steps,
-        budget=args.budget, eval_every=args.eval_every, patience=args.patience,
-        grounding=args.grounding, decoder_hidden=args.decoder_hidden, loss=args.loss,
-        threads=args.threads, embed_noise=args.embed_noise, sentence_mix=args.sentence_mix,
-        weight_decay=args.weight_decay, init_weight=args.init_weight,
-        decay=args.decay, start_cell=args.start_cell, reject_weight=args.reject_weight,
-    )
-    from clare.distill.refine import RefineConfig
-
-    refine = RefineConfig(rounds=args.refine_rounds) if args.refine_rounds > 0 else None
-    return data, train, refine
 
 
 def format_metrics(final: dict[str, dict[str, float]]) -> list[str]:
@@ -146,21 +69,18 @@ def run(args: argparse.Namespace) -> int:
     for f in args.tasks:
         if not Path(f).is_file():
             raise UsageError(f"no such task file: {f}")
-    if args.budget is not None and args.budget <= 0:
-        raise UsageError("--budget must be positive")
     if args.paraphrases is not None and not Path(args.paraphrases).is_dir():
         raise UsageError(f"--paraphrases {args.paraphrases}: not a directory")
     # the model directory is checked before the (long) training, not after it
     from clare.outputs import check_writable
 
-    out_dir = Path(args.output)
+    out_dir = Path(args.out)
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"-o {out_dir} is a file, not a model directory")
     check_writable(out_dir / "model.safetensors", what="model")
-    try:
-        data, train, refine = _configs(args)
-    except Exception as err:  # a DistillError from a config check is bad usage here
-        raise UsageError(str(err)) from None
+    from clare.commands import options
+
+    data, train, refine = options.training_configs(args)
     if args.sentences < 0 or args.sentences_heldout < 0:
         raise UsageError("--sentences and --sentences-heldout cannot be negative")
     automata = [load_task(f) for f in args.tasks]
@@ -193,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
                   f"val loss {v['loss']:.5f}, state acc {v['state_acc']:.4%}, "
                   f"task acc {v['task_acc']:.4%}", file=sys.stderr, flush=True)
     result = distill(
-        automata, args.output, encoder=args.encoder, data=data, train=train, paraphrases=sets,
+        automata, args.out, encoder=args.encoder, data=data, train=train, paraphrases=sets,
         sources=[str(f) for f in args.tasks], restart=args.restart, refine=refine,
         progress=False if args.quiet else None, cache_dir=args.cache_dir, log=log,
         on_eval=on_eval, rejects=rejects,
@@ -202,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(m, indent=1, default=float))
     else:
-        print(f"wrote {Path(args.output) / 'model.safetensors'} "
+        print(f"wrote {Path(args.out) / 'model.safetensors'} "
               f"({m['steps']} steps, {m['train_seconds']:.1f}s, best step {m['best_step']}, "
               f"stopped: {m['stopped']})")
         for line in format_metrics(m["final"]):

@@ -1,18 +1,23 @@
 """``clare pipeline TASK_FILES... -o RUN_DIR [--budget SECONDS]``: check and compile, distil,
 verify, and write a report.
 
-Stages and what they leave in RUN_DIR:
+Stages (one function each, typed values between them) and what they leave in RUN_DIR:
 
-1. **compile**: every task file checked (diagnostics printed; an error stops the run, exit 1) and
-   its automaton written to ``automata/NAME.json``;
-2. **distill**: ``clare.distill`` trains one tracker for the family into ``model/`` (its own
-   checkpoint resumes an interrupted run; embeddings are cached by the encoder);
-3. **verify**: ``clare.verify`` checks the tracker against every automaton -> ``certificate.json``;
-4. **report**: ``report.html`` (self-contained) and ``report.md`` (+ ``report_files/``).
+1. **compile** (:func:`compile_stage`): every task file checked (diagnostics printed; an error
+   stops the run, exit 1) and its automaton written to ``automata/NAME.json``;
+2. **distill** (:func:`distill_stage`): ``clare.distill`` trains one tracker for the family into
+   ``model/`` (its own checkpoint resumes an interrupted run; embeddings are cached by the
+   encoder);
+3. **verify** (:func:`verify_stage`): ``clare.verify`` checks the tracker against every
+   automaton -> ``certificate.json``;
+4. **report** (:func:`report_stage`): ``report.html`` (self-contained) and ``report.md``
+   (+ ``report_files/``).
 
-Stage caching: ``stages.json`` records each finished stage under a key (the automata's content
-hashes, the encoder, the seed and the stage's parameters; for verify also the model's hash). A
-re-run with the same key reuses the stage; ``--force`` redoes everything. Exit 0 when every
+Stage caching: ``stages.json`` records each finished stage under a key derived from its inputs:
+the automata's content hashes, the paraphrase files' hashes, the encoder, clare's version and the
+stage's typed configs (for verify also the model's hash and the held-out sentences). A re-run
+with the same key reuses the stage; ``--force`` redoes everything. The options and their defaults
+are ``clare distill``'s and ``clare verify``'s (:mod:`clare.commands.options`). Exit 0 when every
 check passes, 1 when a task file has errors or a counterexample is found, 2 on bad usage.
 """
 
@@ -22,88 +27,116 @@ import argparse
 import hashlib
 import json
 import time
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from clare.commands import options
 from clare.errors import UsageError
+
+if TYPE_CHECKING:
+    from clare.verify.report import StageRecord
 
 HELP = "check, compile, distil and verify, and write a report"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("tasks", nargs="+", metavar="TASK_FILE", help="task files of one family")
-    parser.add_argument("-o", "--out", required=True, metavar="RUN_DIR", help="run directory")
-    parser.add_argument("--budget", type=float, default=300.0,
-                        help="training wall-clock budget in seconds (default 300)")
-    parser.add_argument("--max-steps", type=int, default=20000,
-                        help="most training steps (default 20000)")
-    parser.add_argument("--walks", type=int, default=1000,
-                        help="training walks per automaton (default 1000)")
-    parser.add_argument("--refine-rounds", type=int, default=4,
-                        help="counterexample-guided refinement rounds (default 4; 0: off)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of every stage (default 0)")
-    parser.add_argument("--encoder", default=None,
-                        help="sentence encoder (default all-MiniLM-L6-v2, offline)")
-    parser.add_argument("--depth", type=int, default=6, help="exhaustive depth (default 6)")
-    parser.add_argument("--epsilon", type=float, default=1e-4,
-                        help="statistical epsilon (default 1e-4)")
-    parser.add_argument("--delta", type=float, default=1e-3, help="statistical delta (1e-3)")
-    parser.add_argument("--robustness-steps", type=int, default=10_000,
-                        help="long-run length (default 10000; 0 skips)")
-    parser.add_argument("--extract", action="store_true", help="also run L* extraction")
-    parser.add_argument("--threads", type=int, default=1,
-                        help="torch threads of the verify stage (default 1, as `clare verify`)")
+    options.add_out(parser, "RUN_DIR", "run directory", required=True)
+    options.add_training(parser, lengths=False)
+    options.add_verification(parser, lengths=False)
     parser.add_argument("--force", action="store_true", help="redo every stage")
 
 
-def _key(*parts: Any) -> str:
-    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()
+# -- typed values between the stages ---------------------------------------------------------
 
 
-def _refine_details(meta: dict[str, Any]) -> str:
-    """One line on the counterexample-guided refinement rounds recorded in the model."""
-    ref = meta.get("refine")
-    if not ref:
-        return ""
-    counts = " -> ".join(str(r["failing_words"]) for r in ref["rounds"])
-    return (f"; refinement: failing words per round {counts}, {ref['added_walks']} walks added"
-            f" ({'none left' if ref['passed'] else 'some left'})")
+@dataclass(frozen=True)
+class Settings:
+    """What the stages run with (the command line, range-checked into typed configs)."""
+
+    tasks: tuple[str, ...]
+    out: Path
+    encoder: str | None
+    data: Any  # clare.distill.dataset.DataConfig (imported lazily: torch)
+    train: Any  # clare.distill.train.TrainConfig
+    refine: Any  # clare.distill.refine.RefineConfig | None
+    suite: Any  # clare.verify.settings.SuiteConfig
+    threads: int
+    force: bool
 
 
-def run(args: argparse.Namespace) -> int:
+@dataclass(frozen=True)
+class Compiled:
+    automata: tuple[Any, ...]  # clare.automata.Automaton
+    hashes: tuple[str, ...]
+    paraphrases: tuple[Any, ...]  # clare.distill.paraphrases.ParaphraseSet
+    paraphrase_hashes: tuple[str | None, ...]
+
+
+@dataclass(frozen=True)
+class Distilled:
+    tracker: Any  # clare.distill.tracker.Tracker
+    metrics: Any  # clare.distill.results.DistillMetrics
+    model_hash: str
+    key: str
+
+
+@dataclass(frozen=True)
+class Verified:
+    bundle: Any  # clare.verify.certificate.Bundle
+
+
+class Record:
+    """``stages.json``: each finished stage's key and seconds."""
+
+    def __init__(self, path: Path, fresh: bool) -> None:
+        self.path = path
+        self.done: dict[str, Any] = {}
+        if path.is_file() and not fresh:
+            try:
+                done = json.loads(path.read_text(encoding="utf-8"))
+            except (ValueError, RecursionError):  # not JSON, not UTF-8: start afresh
+                done = {}
+            self.done = done if isinstance(done, dict) else {}
+
+    def cached(self, stage: str, key: str) -> float | None:
+        """The seconds a finished stage of this key took, or None."""
+        entry = self.done.get(stage)
+        if isinstance(entry, dict) and entry.get("key") == key:
+            return float(entry.get("seconds", 0.0))
+        return None
+
+    def finish(self, stage: str, key: str, seconds: float, drop: tuple[str, ...] = ()) -> None:
+        from clare.outputs import write_text
+
+        self.done[stage] = {"key": key, "seconds": seconds}
+        for d in drop:
+            self.done.pop(d, None)
+        write_text(self.path, json.dumps(self.done, indent=2) + "\n", what="pipeline record")
+
+
+def stage_key(stage: str, **inputs: Any) -> str:
+    """sha256 of a stage's name, clare's version and its inputs (configs as dicts, hashes)."""
+    from clare import __version__
+
+    doc = {"stage": stage, "clare": __version__, **inputs}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()
+
+
+# -- the stages -------------------------------------------------------------------------------
+
+
+def compile_stage(s: Settings) -> Compiled | None:
+    """Check, compile and write every task file; None when any has errors (printed)."""
     from clare.automata.canonical import content_hash
     from clare.automata.io_json import dump
+    from clare.distill.paraphrases import find_file
+    from clare.distill.paraphrases import load as load_paraphrases
     from clare.dsl import check_file
 
-    if args.budget <= 0 or args.max_steps < 1 or args.walks < 1 or args.threads < 1:
-        raise UsageError("--budget must be > 0, --max-steps, --walks and --threads >= 1")
-    from clare.outputs import check_writable, write_text
-
-    out = Path(args.out)
-    stages_path = out / "stages.json"
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"{out} is a file, not a folder", hint="give --out a folder")
-    check_writable(stages_path, what="pipeline record")
-    out.mkdir(parents=True, exist_ok=True)
-    done: dict[str, Any] = {}
-    if stages_path.is_file() and not args.force:
-        try:
-            done = json.loads(stages_path.read_text(encoding="utf-8"))
-        except (ValueError, RecursionError):  # not JSON, not UTF-8: start afresh
-            done = {}
-        if not isinstance(done, dict):
-            done = {}
-    log: list[dict[str, Any]] = []
-
-    def save() -> None:
-        write_text(stages_path, json.dumps(done, indent=2) + "\n", what="pipeline record")
-
-    # 1. compile ---------------------------------------------------------------------------
-    t0 = time.perf_counter()
     automata, failed = [], False
-    for path in args.tasks:
-        if not Path(path).is_file():
-            raise UsageError(f"{path}: no such task file")
+    for path in s.tasks:
         result = check_file(path)
         for d in result.diagnostics:
             if d.severity != "info":
@@ -113,140 +146,175 @@ def run(args: argparse.Namespace) -> int:
         else:
             automata.append(result.automaton)
     if failed:
-        print("clare pipeline: task files have errors; nothing was trained")
-        return 1
+        return None
     names = [a.name for a in automata]
     if len(set(names)) != len(names):
         raise UsageError(f"two task files have the same name: {names}")
-    (out / "automata").mkdir(exist_ok=True)
+    (s.out / "automata").mkdir(exist_ok=True)
     for a in automata:
-        dump(a, out / "automata" / f"{a.name}.json")
-    hashes = [content_hash(a) for a in automata]
-    log.append({"stage": "compile", "status": "done", "seconds": time.perf_counter() - t0,
-                "details": ", ".join(f"{a.name} ({a.num_states} states)" for a in automata)})
-    print(f"compile: {len(automata)} automata")
-
-    # 2. distill ---------------------------------------------------------------------------
-    from clare.distill.tracker import Tracker
-
-    model_dir = out / "model"
+        dump(a, s.out / "automata" / f"{a.name}.json")
     # the same paraphrase sets `clare distill` uses (<tasks>/../paraphrases/<stem>.toml)
-    from clare.distill.paraphrases import find_file
-    from clare.distill.paraphrases import load as load_paraphrases
+    sources = [find_file(path) for path in s.tasks]
+    return Compiled(
+        automata=tuple(automata), hashes=tuple(content_hash(a) for a in automata),
+        paraphrases=tuple(load_paraphrases(a, src)
+                          for a, src in zip(automata, sources, strict=True)),
+        paraphrase_hashes=tuple(hashlib.sha256(src.read_bytes()).hexdigest() if src else None
+                                for src in sources),
+    )
 
-    sources = [find_file(path) for path in args.tasks]
-    paraphrases = [load_paraphrases(a, src) for a, src in zip(automata, sources, strict=True)]
-    sources_digest = [hashlib.sha256(src.read_bytes()).hexdigest() if src else None
-                      for src in sources]
-    from clare.distill.dataset import DataConfig
-    from clare.distill.refine import RefineConfig
-    from clare.distill.train import TrainConfig
-    from clare.distill.walks import WalkConfig
 
-    data = DataConfig(walks=WalkConfig(walks=args.walks))
-    train = TrainConfig(seed=args.seed, budget=args.budget, max_steps=args.max_steps)
-    refine = RefineConfig(rounds=args.refine_rounds) if args.refine_rounds > 0 else None
-    # the key holds the configs themselves, so a change of clare's defaults retrains too
-    distill_key = _key("distill", hashes, args.encoder, sources_digest, "walks/2",
-                       data.to_dict(), train.to_dict(), refine and refine.to_dict())
-    t0 = time.perf_counter()
-    if done.get("distill", {}).get("key") == distill_key and (model_dir / "model.json").is_file():
-        tracker = Tracker.load(model_dir)
-        status = "cached"
+def distill_stage(s: Settings, c: Compiled, record: Record) -> tuple[Distilled, StageRecord]:
+    """Train the family's tracker into ``model/`` (or reuse a finished one of the same key)."""
+    from clare.distill.results import DistillMetrics
+    from clare.distill.tracker import Tracker
+    from clare.verify.certificate import model_hash
+    from clare.verify.report import StageRecord
+
+    model_dir = s.out / "model"
+    key = stage_key("distill", automata=c.hashes, encoder=s.encoder,
+                    paraphrases=c.paraphrase_hashes, data=s.data.to_dict(),
+                    train=s.train.to_dict(), refine=s.refine and s.refine.to_dict())
+    seconds = record.cached("distill", key)
+    if seconds is not None and (model_dir / "model.json").is_file():
+        tracker, status = Tracker.load(model_dir), "cached"
     else:
         from clare.distill.runner import distill
 
-        print(f"distill: training for at most {args.budget:g} s ...")
-        result = distill(automata, model_dir, encoder=args.encoder, paraphrases=paraphrases,
-                         data=data, train=train, refine=refine, sources=list(args.tasks),
-                         log=lambda m: print(f"  {m}"),
-                         # a finished model of other settings is replaced; an interrupted
-                         # run of these settings resumes from its checkpoint
-                         restart="distill" in done)
-        tracker = result.tracker
-        status = "done"
-        done["distill"] = {"key": distill_key, "seconds": time.perf_counter() - t0}
-        done.pop("verify", None)
-        save()
-    final = tracker.meta.get("metrics", {}).get("final", {}).get("val", {})
-    log.append({"stage": "distill", "status": status,
-                "seconds": done["distill"]["seconds"] if status == "cached"
-                else time.perf_counter() - t0,
-                "details": f"{tracker.meta.get('metrics', {}).get('steps')} steps, val state "
-                f"accuracy {final.get('state_acc', float('nan')):.4f}, walk accuracy "
-                f"{final.get('walk_acc', float('nan')):.4f}{_refine_details(tracker.meta)}"})
+        print(f"distill: training for at most {s.train.budget:g} s ...")
+        t0 = time.perf_counter()
+        tracker = distill(c.automata, model_dir, encoder=s.encoder, paraphrases=c.paraphrases,
+                          data=s.data, train=s.train, refine=s.refine, sources=list(s.tasks),
+                          log=lambda m: print(f"  {m}"),
+                          # a finished model of other settings is replaced; an interrupted
+                          # run of these settings resumes from its checkpoint
+                          restart="distill" in record.done).tracker
+        seconds, status = time.perf_counter() - t0, "done"
+        record.finish("distill", key, seconds, drop=("verify",))
     print(f"distill: {status}")
+    # model.json (the model's metadata) is the file boundary: read once, into typed metrics
+    metrics = DistillMetrics.from_meta(tracker.meta)
+    return (Distilled(tracker, metrics, model_hash(model_dir), key),
+            StageRecord("distill", status, seconds, metrics.describe()))
 
-    # 3. verify ----------------------------------------------------------------------------
+
+def verify_stage(s: Settings, c: Compiled, d: Distilled,
+                 record: Record) -> tuple[Verified, StageRecord]:
+    """Check the tracker against every automaton -> ``certificate.json`` (or reuse it)."""
+    from clare.automata.io_json import dump
     from clare.threads import torch_threads
     from clare.verify import certificate
-    from clare.verify.suite import SuiteConfig
+    from clare.verify.report import StageRecord
     from clare.verify.verify_model import verify_tracker
 
-    config = SuiteConfig(depth=args.depth or None, epsilon=args.epsilon or None,
-                         delta=args.delta, extract=args.extract,
-                         robustness_steps=args.robustness_steps or None, seed=args.seed)
     # NL initialisation is checked on the held-out sentences of every state (never trained on)
     heldout = {a.name: {name: list(texts) for name, texts in p.states_heldout.items() if texts}
-               for a, p in zip(automata, paraphrases, strict=True)}
+               for a, p in zip(c.automata, c.paraphrases, strict=True)}
     heldout = {k: v for k, v in heldout.items() if v}
-    verify_key = _key("verify", distill_key, certificate.model_hash(model_dir),
-                      config.__dict__, heldout)
-    cert_path = out / "certificate.json"
-    t0 = time.perf_counter()
-    if done.get("verify", {}).get("key") == verify_key and cert_path.is_file():
-        bundle = certificate.read(cert_path)
-        status = "cached"
+    key = stage_key("verify", distill=d.key, model=d.model_hash, suite=s.suite.to_dict(),
+                    heldout=heldout)
+    cert_path = s.out / "certificate.json"
+    seconds = record.cached("verify", key)
+    if seconds is not None and cert_path.is_file():
+        bundle, status = certificate.load(cert_path), "cached"
     else:
         print("verify: checking ...")
-        with torch_threads(args.threads):
-            bundle, extracted = verify_tracker(tracker, model_dir, config,
-                                               sentences_by_task=heldout or None)
+        t0 = time.perf_counter()
+        with torch_threads(s.threads):
+            bundle, extracted = verify_tracker(d.tracker, s.out / "model", s.suite,
+                                               sentences_by_task=heldout or None,
+                                               model=d.model_hash)
         certificate.write(bundle, cert_path)
         for name, x in extracted.items():
-            (out / "extracted").mkdir(exist_ok=True)
-            dump(x.automaton, out / "extracted" / f"{name}.json")
-        status = "done"
-        done["verify"] = {"key": verify_key, "seconds": time.perf_counter() - t0}
-        save()
-    log.append({"stage": "verify", "status": status,
-                "seconds": done["verify"]["seconds"] if status == "cached"
-                else time.perf_counter() - t0,
-                "details": "passed" if bundle["passed"] else "counterexample found"})
-    print(certificate.summary(bundle))
+            (s.out / "extracted").mkdir(exist_ok=True)
+            dump(x.automaton, s.out / "extracted" / f"{name}.json")
+        seconds, status = time.perf_counter() - t0, "done"
+        record.finish("verify", key, seconds)
+    return Verified(bundle), StageRecord(
+        "verify", status, seconds, "passed" if bundle.passed else "counterexample found")
 
-    # 4. report ----------------------------------------------------------------------------
+
+def rollouts(c: Compiled, d: Distilled, v: Verified, seed: int) -> dict[str, list]:
+    """The report's rollout tables per automaton: a coverage walk from the initial state, and
+    every counterexample of the certificate replayed on the tracker."""
     import numpy as np
 
-    from clare.verify import report
     from clare.verify.pair import Pair
     from clare.verify.rollout import rollout
     from clare.verify.tracker import TrackerSUL
     from clare.verify.walks import WalkSampler
 
-    t0 = time.perf_counter()
-    rollouts: dict[str, list] = {}
-    for a in automata:
-        pair = Pair(a, TrackerSUL(tracker, a))
+    certs = {cert.automaton.name: cert for cert in v.bundle.certificates}
+    tables: dict[str, list] = {}
+    for a in c.automata:
+        pair = Pair(a, TrackerSUL(d.tracker, a))
         words, lengths = WalkSampler(pair, noise=0.0).sample(
-            1, 12, np.random.default_rng(args.seed), a.initial, min_length=12)
-        rows = [("A coverage walk from the initial state", rollout(pair, words, None,
-                                                                    lengths).table(0))]
-        for cert in bundle["certificates"]:
-            if cert["automaton"]["name"] != a.name:
-                continue
-            for c in cert["checks"]:
-                if c.get("counterexample"):
-                    from clare.verify.counterexample import Counterexample
+            1, 12, np.random.default_rng(seed), a.initial, min_length=12)
+        rows = [("A coverage walk from the initial state",
+                 rollout(pair, words, None, lengths).table(0))]
+        cert = certs.get(a.name)
+        for check in cert.checks if cert is not None else ():
+            cex = check.counterexample
+            if cex is not None:
+                rows.append((f"Counterexample of the {check.method} check",
+                             rollout(pair, [list(cex.word)], cex.start).table(0)))
+        tables[a.name] = rows
+    return tables
 
-                    cex = Counterexample.from_dict(c["counterexample"])
-                    r = rollout(pair, [list(cex.word)], cex.start)
-                    rows.append((f"Counterexample of the {c['method']} check", r.table(0)))
-        rollouts[a.name] = rows
-    log.append({"stage": "report", "status": "done", "seconds": time.perf_counter() - t0})
-    html_path, md_path = report.write(
-        out, automata, bundle, rollouts, tracker.meta.get("history", []), log,
-        title="clare pipeline: " + ", ".join(names),
-    )
+
+def report_stage(s: Settings, c: Compiled, d: Distilled, v: Verified,
+                 stages: list[Any]) -> tuple[Path, Path]:
+    """``report.html`` and ``report.md``."""
+    from clare.verify import report
+
+    t0 = time.perf_counter()
+    tables = rollouts(c, d, v, s.train.seed)
+    stages.append(report.StageRecord("report", "done", time.perf_counter() - t0))
+    return report.write(s.out, c.automata, v.bundle, tables, d.metrics.history, stages,
+                        title="clare pipeline: " + ", ".join(a.name for a in c.automata))
+
+
+# -- the command ------------------------------------------------------------------------------
+
+
+def settings(args: argparse.Namespace) -> Settings:
+    """The command line as :class:`Settings` (bad values: :class:`UsageError`)."""
+    from clare.outputs import check_writable
+
+    data, train, refine = options.training_configs(args)
+    suite = options.suite_config(args)
+    for path in args.tasks:
+        if not Path(path).is_file():
+            raise UsageError(f"{path}: no such task file")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"{out} is a file, not a folder", hint="give --out a folder")
+    check_writable(out / "stages.json", what="pipeline record")
+    return Settings(tuple(args.tasks), out, args.encoder, data, train, refine, suite,
+                    args.threads, args.force)
+
+
+def run(args: argparse.Namespace) -> int:
+    from clare.verify import certificate
+    from clare.verify.report import StageRecord
+
+    s = settings(args)
+    s.out.mkdir(parents=True, exist_ok=True)
+    record = Record(s.out / "stages.json", fresh=s.force)
+
+    t0 = time.perf_counter()
+    compiled = compile_stage(s)
+    if compiled is None:
+        print("clare pipeline: task files have errors; nothing was trained")
+        return 1
+    stages = [StageRecord("compile", "done", time.perf_counter() - t0, ", ".join(
+        f"{a.name} ({a.num_states} states)" for a in compiled.automata))]
+    print(f"compile: {len(compiled.automata)} automata")
+    distilled, done = distill_stage(s, compiled, record)
+    stages.append(done)
+    verified, done = verify_stage(s, compiled, distilled, record)
+    stages.append(done)
+    print(certificate.summary(verified.bundle))
+    html_path, md_path = report_stage(s, compiled, distilled, verified, stages)
     print(f"report: {html_path} and {md_path}")
-    return 0 if bundle["passed"] else 1
+    return 0 if verified.bundle.passed else 1

@@ -25,37 +25,24 @@ HELP = "check a distilled model against its automata"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from clare.verify.settings import DEFAULTS as D
+    from clare.commands import options
 
     parser.add_argument("model_dir", metavar="MODEL_DIR", nargs="?",
                         help="a distilled model directory (or --model)")
     parser.add_argument("--model", metavar="MODULE:FACTORY",
                         help="check your own model: FACTORY() from MODULE returns it "
                         "(e.g. mypkg.rnn:load); needs --task FILE")
-    parser.add_argument("--depth", type=int, default=D.depth,
-                        help=f"exhaustive check to this depth (default {D.depth}; 0 skips)")
-    parser.add_argument("--epsilon", type=float, default=D.epsilon,
-                        help="statistical check: disagreement probability bound (default "
-                        f"{D.epsilon:g}; 0 skips)")
-    parser.add_argument("--delta", type=float, default=D.delta,
-                        help=f"statistical check: 1 - confidence (default {D.delta:g})")
-    parser.add_argument("--mean-length", type=float, default=D.mean_length,
-                        help="statistical check: mean of the geometric word lengths (default "
-                        f"{D.mean_length:g}, well past distillation's walks)")
-    parser.add_argument("--max-length", type=int, default=D.max_length,
-                        help=f"statistical check: longest word drawn (default {D.max_length})")
-    parser.add_argument("--robustness-steps", type=int, default=D.robustness_steps,
-                        help=f"length of the long runs (default {D.robustness_steps}; 0 skips)")
-    parser.add_argument("--extract", action="store_true",
-                        help="also extract a Moore machine with L* (written to "
-                        "MODEL_DIR/extracted/NAME.json, drawable with `clare show`)")
+    options.add_verification(parser)
     parser.add_argument("--init-sentences", metavar="FILE",
                         help="sentences per state for NL initialisation (JSON object or "
                         "'state: sentence' lines)")
     parser.add_argument("--task", action="append", metavar="NAME",
                         help="check only this automaton of the family (repeatable); with "
                         "--model: a task file to check the model against (repeatable)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the random walks")
+    from clare.verify.settings import SEED
+
+    parser.add_argument("--seed", type=int, default=SEED,
+                        help=f"seed of the random walks (default {SEED})")
     parser.add_argument("--threads", type=int, default=1,
                         help="torch threads (default 1: with one core busy, a pool of two made "
                         "the exhaustive check up to 20x slower; docs/verify.md)")
@@ -65,20 +52,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _config(args: argparse.Namespace):
-    from clare.verify.suite import SuiteConfig
+    from clare.commands import options
 
-    if args.depth < 0 or args.epsilon < 0 or args.robustness_steps < 0 or args.max_length < 1:
-        raise UsageError("--depth, --epsilon and --robustness-steps must be >= 0, "
-                         "--max-length >= 1")
-    if args.epsilon and not (0 < args.epsilon < 1 and 0 < args.delta < 1):
-        raise UsageError("--epsilon and --delta must lie in (0, 1)")
-    if args.mean_length < 1:
-        raise UsageError("--mean-length must be >= 1")
-    return SuiteConfig(
-        depth=args.depth or None, epsilon=args.epsilon or None, delta=args.delta,
-        mean_length=args.mean_length, max_length=args.max_length, extract=args.extract,
-        robustness_steps=args.robustness_steps or None, seed=args.seed,
-    )
+    return options.suite_config(args)
 
 
 def _sentences(args: argparse.Namespace) -> dict[str, list[str]] | None:
@@ -127,9 +103,15 @@ def run_model(args: argparse.Namespace, config, sentences) -> int:
     if not args.task:
         raise UsageError("--model needs --task FILE (the task file to check the model against)")
     automata = [load_automaton(path) for path in args.task]
+    from clare import progress
+
     with torch_threads(args.threads):
         model = load_factory(args.model)
-        reports = [check(model, a, sentences=sentences, **config.to_dict()) for a in automata]
+        reports = []
+        with progress.bar(len(automata), "verify", unit="automaton") as bar:
+            for a in automata:
+                reports.append(check(model, a, sentences=sentences, **config.to_dict()))
+                bar.update(1)
     cert = certificate.bundle([r.certificate(model=f"factory:{args.model}") for r in reports])
     if args.certificate:
         certificate.write(cert, Path(args.certificate))
@@ -160,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
         return run_command(args, config)
     sentences = _sentences(args)
     from clare.distill.tracker import Tracker
-    from clare.outputs import check_writable, write_text
+    from clare.outputs import check_writable
     from clare.threads import torch_threads
     from clare.verify import certificate
     from clare.verify.verify_model import verify_tracker
@@ -170,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
     tracker = Tracker.load(model_dir)
     with torch_threads(args.threads):
         cert, extractions = verify_tracker(tracker, model_dir, config, sentences, args.task)
-    write_text(out, json.dumps(cert, indent=2) + "\n", what="certificate")  # atomic
+    certificate.write(cert, out)  # atomic
     if extractions:
         from clare.automata.io_json import dump
 
@@ -179,8 +161,8 @@ def run(args: argparse.Namespace) -> int:
         for name, x in extractions.items():
             dump(x.automaton, folder / f"{name}.json")
     if args.json:
-        sys.stdout.write(json.dumps(cert, indent=2) + "\n")
+        sys.stdout.write(json.dumps(cert.to_dict(), indent=2) + "\n")
     else:
         print(certificate.summary(cert))
         print(f"certificate: {out}")
-    return 0 if cert["passed"] else 1
+    return 0 if cert.passed else 1

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from clare.verify import exhaustive, extract, robustness, statistical
 from clare.verify.counterexample import Verdict
@@ -11,7 +11,7 @@ from clare.verify.pair import Pair, nl_starts
 from clare.verify.settings import DEFAULTS, SuiteConfig
 from clare.verify.sul import Start
 
-__all__ = ["DEFAULTS", "SuiteConfig", "run", "starts_for"]
+__all__ = ["DEFAULTS", "SuiteConfig", "methods", "run", "starts_for"]
 
 
 def starts_for(pair: Pair, sentences: dict[str, list[str]] | None = None) -> list[Start | None]:
@@ -30,38 +30,53 @@ def starts_for(pair: Pair, sentences: dict[str, list[str]] | None = None) -> lis
     return _dedupe(starts + extra)
 
 
+def methods(config: SuiteConfig) -> list[str]:
+    """The checks ``config`` runs, in the order :func:`run` runs them."""
+    return [m for m, on in (("exhaustive", config.depth is not None),
+                            ("statistical", config.epsilon is not None),
+                            ("robustness", bool(config.robustness_steps)),
+                            ("extraction", config.extract)) if on]
+
+
 def run(
     pair: Pair,
     config: SuiteConfig = DEFAULTS,
     sentences: dict[str, list[str]] | None = None,
     extractions: list[extract.Extraction] | None = None,
+    on_check: Callable[[str], None] | None = None,
 ) -> list[Verdict]:
     """Exhaustive, statistical, robustness (and extraction when asked) on ``pair``, each from
     every start of :func:`starts_for` (``sentences``: state name -> sentences for NL
     initialisation), so every sentence gets its decoded start, the exhaustive words, its share
     of the statistical words and the long runs. The extracted machine (from the initial state) is
-    appended to ``extractions`` when given."""
+    appended to ``extractions`` when given; ``on_check(method)`` is called after each check
+    (progress bars)."""
     starts = starts_for(pair, sentences)
     verdicts: list[Verdict] = []
+    done = on_check or (lambda _method: None)
     if config.depth is not None:
         verdicts.append(exhaustive.check(pair, config.depth, starts))
+        done("exhaustive")
     if config.epsilon is not None:
         verdicts.append(statistical.check(
             pair, config.epsilon, config.delta, config.max_length, starts, seed=config.seed,
             noise=config.noise, mean_length=config.mean_length,
             run_fraction=config.run_fraction, run_mean=config.run_mean,
         ))
+        done("statistical")
     if config.robustness_steps:
         verdicts.append(robustness.check(
             pair, config.robustness_steps, config.robustness_words, starts,
             seed=config.seed, noise=config.noise, dwell_mean=config.dwell_mean,
         ))
+        done("robustness")
     if config.extract:
         x = extract.extract(pair, extra_states=config.extra_states,
                             conformance_words=config.conformance_words, seed=config.seed)
         verdicts.append(x.verdict)
         if extractions is not None:
             extractions.append(x)
+        done("extraction")
     return verdicts
 
 

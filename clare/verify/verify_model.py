@@ -10,7 +10,7 @@ from clare.errors import UsageError
 from clare.verify import certificate
 from clare.verify.extract import Extraction
 from clare.verify.pair import Pair
-from clare.verify.suite import SuiteConfig, run
+from clare.verify.suite import SuiteConfig, methods, run
 from clare.verify.tracker import TrackerSUL
 
 
@@ -21,11 +21,17 @@ def verify_tracker(
     sentences: dict[str, list[str]] | None = None,
     tasks: Sequence[str] | None = None,
     sentences_by_task: dict[str, dict[str, list[str]]] | None = None,
-) -> tuple[dict[str, Any], dict[str, Extraction]]:
+    model: str | None = None,
+    progress: bool | None = None,
+) -> tuple[certificate.Bundle, dict[str, Extraction]]:
     """Run the suite on each automaton of ``tracker``'s family (or only ``tasks``); returns the
     certificate bundle and the extracted machines by automaton name. ``sentences`` (state ->
     sentences, every automaton) or ``sentences_by_task`` (automaton name -> that) are the
-    NL-initialisation starts of every check, with a result per sentence in the certificate."""
+    NL-initialisation starts of every check, with a result per sentence in the certificate.
+    ``model``: the model's hash when the caller has it (else hashed from ``model_dir``).
+    A progress bar (:mod:`clare.progress`) counts the checks."""
+    from clare import progress as progress_mod
+
     automata = tracker.automata()
     if tasks:
         unknown = sorted(set(tasks) - {a.name for a in automata})
@@ -33,18 +39,26 @@ def verify_tracker(
             raise UsageError(f"no task named {unknown} in this model",
                              hint=f"its tasks are {[a.name for a in automata]}")
         automata = [a for a in automata if a.name in set(tasks)]
-    model = certificate.model_hash(model_dir) if model_dir is not None else None
+    if model is None and model_dir is not None:
+        model = certificate.model_hash(model_dir)
     encoder = tracker.meta.get("encoder", {}).get("id")
     certs, extracted = [], {}
-    for a in automata:
-        pair = Pair(a, TrackerSUL(tracker, a))
-        found: list[Extraction] = []
-        given = sentences if sentences_by_task is None else sentences_by_task.get(a.name)
-        verdicts = run(pair, config, given, found)
-        if found:
-            extracted[a.name] = found[0]
-        certs.append(certificate.certificate(
-            a, verdicts, model=model, encoder=encoder, task=a.task,
-            extra={"model_dir": None if model_dir is None else str(model_dir)},
-        ))
-    return certificate.bundle(certs), extracted
+    with progress_mod.bar(len(automata) * len(methods(config)), "verify", unit="check",
+                          show=progress) as bar:
+        for a in automata:
+            pair = Pair(a, TrackerSUL(tracker, a))
+            found: list[Extraction] = []
+            given = sentences if sentences_by_task is None else sentences_by_task.get(a.name)
+
+            def done(method: str, name: str = a.name) -> None:
+                bar.set_postfix_str(f"{name}: {method} done")
+                bar.update(1)
+
+            verdicts = run(pair, config, given, found, on_check=done)
+            if found:
+                extracted[a.name] = found[0]
+            certs.append(certificate.make(
+                a, verdicts, model=model, encoder=encoder, task=a.task,
+                extra={"model_dir": None if model_dir is None else str(model_dir)},
+            ))
+    return certificate.Bundle(tuple(certs)), extracted
