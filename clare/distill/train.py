@@ -470,14 +470,15 @@ class Trainer:
         progress: bool | None,
         on_eval: Callable[[dict], None] | None,
     ) -> Run:
+        from clare import progress as progress_mod
+
         c, run = self.config, self.run
-        if progress is None:
-            progress = sys.stderr.isatty()
         bar = None
-        if progress:
+        if progress_mod.enabled(progress):  # clare.progress: stderr, off with -q
             from tqdm import tqdm
 
-            bar = tqdm(total=c.max_steps, initial=run.step, unit="step", dynamic_ncols=True)
+            bar = tqdm(total=c.max_steps, initial=run.step, desc="train", unit="step",
+                       file=sys.stderr, dynamic_ncols=True, leave=False)
         start = time.perf_counter() - run.seconds
         losses: list[float] = []
         while not run.stopped:
