@@ -23,7 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--observe", choices=("labels", "acceptance"), default="labels",
                         help="what minimisation and the hash observe: state labels "
                         "(description and acceptance; default) or acceptance only")
-    parser.add_argument("-o", "--output", metavar="OUT", help="write the JSON here, not stdout")
+    from clare.commands.options import add_out
+
+    add_out(parser, "OUT", "write the JSON here, not stdout", dest="output")
     add_limit_arguments(parser)
 
 

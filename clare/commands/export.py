@@ -25,8 +25,9 @@ HELP = "export a distilled model as an ONNX bundle that runs without torch"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("model_dir", metavar="MODEL_DIR", help="a distilled model directory")
-    parser.add_argument("-o", "--output", required=True, metavar="BUNDLE",
-                        help="the bundle directory to write")
+    from clare.commands.options import add_out
+
+    add_out(parser, "BUNDLE", "the bundle directory to write", required=True, dest="output")
     parser.add_argument("--parity-steps", type=int, default=100_000,
                         help="random robot-steps compared with the torch model (default 10^5;"
                         " 0 skips)")

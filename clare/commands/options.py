@@ -21,10 +21,11 @@ BUDGET = 600.0
 
 
 def add_out(parser: argparse.ArgumentParser, metavar: str, help: str,
-            required: bool = False) -> None:
-    """``-o/--out PATH`` (dest ``out``). ``--output``, the old spelling of most commands, still
-    parses (scripts and docs use it) but is left out of ``--help``."""
-    action = parser.add_argument("-o", "--out", "--output", dest="out", metavar=metavar,
+            required: bool = False, dest: str = "out") -> None:
+    """``-o/--out PATH``, the output option of every command. ``--output``, the old spelling of
+    all but ``clare pipeline``, still parses (scripts and docs use it) but is left out of
+    ``--help``."""
+    action = parser.add_argument("-o", "--out", "--output", dest=dest, metavar=metavar,
                                  required=required, help=help)
     action.option_strings = ["-o", "--out"]  # shown; "--output" stays registered with the parser
 

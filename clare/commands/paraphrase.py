@@ -30,8 +30,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="generated paraphrases of the task to have (default: 20)")
     parser.add_argument("--state-n", type=int, default=None, metavar="N",
                         help="generated paraphrases per state to have (default: --n)")
-    parser.add_argument("-o", "--output", metavar="PATH",
-                        help="the paraphrase file (default: TASK.paraphrases.toml beside it)")
+    from clare.commands.options import add_out
+
+    add_out(parser, "PATH", "the paraphrase file (default: TASK.paraphrases.toml beside it)",
+            dest="output")
     parser.add_argument("--force", action="store_true",
                         help="add to a paraphrase file that clare did not write (its comments "
                              "are lost)")

@@ -25,7 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from clare.dsl.llm.cli_support import add_backend_arguments
 
     parser.add_argument("tasks", nargs="+", metavar="TASK_FILE", help="task files (.clare)")
-    parser.add_argument("-o", "--output", required=True, metavar="OUT.jsonl")
+    from clare.commands.options import add_out
+
+    add_out(parser, "OUT.jsonl", "the JSONL file to write", required=True, dest="output")
     parser.add_argument("--n", type=int, default=1000,
                         help="offline training sentences per label (default 1000)")
     parser.add_argument("--heldout-n", type=int, default=100, metavar="N",

@@ -20,8 +20,10 @@ HELP = "draw an automaton (SVG, PNG or DOT)"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", help="a task file (.clare) or IR JSON file")
-    parser.add_argument("-o", "--output", metavar="OUT",
-                        help="write here; the suffix picks the format (.svg, .png, .dot, .hoa)")
+    from clare.commands.options import add_out
+
+    add_out(parser, "OUT", "write here; the suffix picks the format (.svg, .png, .dot, .hoa)",
+            dest="output")
     parser.add_argument("--minimize", action="store_true", help="draw the minimised automaton")
     parser.add_argument("--observe", choices=("labels", "acceptance"), default="labels",
                         help="what minimisation observes (default: labels)")

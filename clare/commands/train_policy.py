@@ -27,7 +27,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the .clare task files to train on (all their sub-tasks)")
     parser.add_argument("--tracker", required=True, metavar="MODEL_DIR",
                         help="the distilled tracker whose hidden state conditions the policy")
-    parser.add_argument("-o", "--output", required=True, metavar="DIR")
+    from clare.commands.options import add_out
+
+    add_out(parser, "DIR", "the policy directory to write", required=True, dest="output")
     parser.add_argument("--budget", type=float, default=None, metavar="S",
                         help="wall-clock seconds of training (checked between iterations)")
     parser.add_argument("--frames", type=int, default=None, metavar="N",

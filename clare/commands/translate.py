@@ -33,8 +33,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--env", required=True, metavar="ENV.toml",
                         help="the environment (objects, events, capabilities, constraints); "
                              "bundled ones are in examples/envs/")
-    parser.add_argument("-o", "--output", required=True, metavar="TASK.clare",
-                        help="where to write the task file")
+    from clare.commands.options import add_out
+
+    add_out(parser, "TASK.clare", "where to write the task file", required=True, dest="output")
     parser.add_argument("--max-attempts", type=int, default=3, metavar="N",
                         help="most answers asked for, repairs included (default: 3)")
     parser.add_argument("--expect", action="append", default=[], metavar="'WORD -> STATE'",
