@@ -57,6 +57,10 @@ class RefineConfig:
     #: > 0: probability that a training batch is drawn from the refinement walks alone; 0 (the
     #: measured default): they join the training walks and are drawn like any other
     weight: float = 0.0
+    #: the first fit before refinement stops after this many perfect evaluations (at most
+    #: ``TrainConfig.patience``) and at this share of the budget: refinement does the rest
+    fit_patience: int = 2
+    fit_budget: float = 0.75
 
     def __post_init__(self) -> None:
         if self.rounds < 0 or self.words < 1 or self.steps < 1 or self.copies < 1:
@@ -65,6 +69,8 @@ class RefineConfig:
             raise DistillError(f"refine: weight must be a probability, got {self.weight}")
         if self.max_length < 1 or self.run_mean < 1 or self.max_words < 1 or self.tail < 0:
             raise DistillError("refine: max_length, run_mean, max_words >= 1 and tail >= 0")
+        if self.fit_patience < 1 or not 0.0 < self.fit_budget <= 1.0:
+            raise DistillError("refine: fit_patience >= 1 and 0 < fit_budget <= 1")
 
     def to_dict(self) -> dict[str, object]:
         return asdict(self)
@@ -84,12 +90,22 @@ def stretch(words: np.ndarray, lengths: np.ndarray, rng: np.random.Generator, me
     return out, out_len
 
 
-def find_failures(tracker: Any, config: RefineConfig, rng: np.random.Generator,
-                  automata: list | None = None) -> list[dict[str, Any]]:
-    """Words the tracker gets wrong, per automaton and start (step 1 of the module docstring).
+@dataclass(frozen=True, eq=False)
+class Failure:
+    """A word the tracker gets wrong: ``task`` (index in the family), ``start`` (a
+    :class:`clare.verify.sul.Start`, or None: the initial state with h0 = 0), ``word`` (bool
+    [T, n], cut ``tail`` steps after the disagreement) and ``first`` (the first disagreeing
+    step)."""
 
-    Returns dicts with ``task`` (index), ``start`` (a :class:`clare.verify.sul.Start` or None),
-    ``word`` (bool [T, n]) and ``first`` (the first disagreeing step)."""
+    task: int
+    start: Any
+    word: np.ndarray
+    first: int
+
+
+def find_failures(tracker: Any, config: RefineConfig, rng: np.random.Generator,
+                  automata: list | None = None) -> list[Failure]:
+    """Words the tracker gets wrong, per automaton and start (step 1 of the module docstring)."""
     from clare.verify.pair import Pair, nl_starts
     from clare.verify.tracker import TrackerSUL
     from clare.verify.walks import WalkSampler
@@ -109,12 +125,11 @@ def find_failures(tracker: Any, config: RefineConfig, rng: np.random.Generator,
                 first, _, _ = pair.run(words, start, lengths)
                 for k in np.flatnonzero(first >= 0):
                     end = min(int(lengths[k]), int(first[k]) + config.tail)
-                    found.append({"task": j, "start": start, "word": words[k, :end],
-                                  "first": int(first[k])})
+                    found.append(Failure(j, start, words[k, :end], int(first[k])))
     return found
 
 
-def failure_walks(dataset: Any, failures: list[dict[str, Any]], config: RefineConfig,
+def failure_walks(dataset: Any, failures: list[Failure], config: RefineConfig,
                   rng: np.random.Generator) -> Split:
     """The training walks made of ``failures`` and their neighbours (step 2), as a Split."""
     automata = dataset.automata
@@ -122,12 +137,12 @@ def failure_walks(dataset: Any, failures: list[dict[str, Any]], config: RefineCo
     per_task: dict[int, int] = {}
     rows: list[tuple[int, int, bool, int, np.ndarray]] = []
     for f in failures:
-        j = f["task"]
+        j = f.task
         if per_task.get(j, 0) >= config.max_words:
             continue
         per_task[j] = per_task.get(j, 0) + 1
         s, a = samplers[j], automata[j]
-        start = f["start"]
+        start = f.start
         q0 = a.initial if start is None else a.state_index(start.state)
         init = -1
         if start is not None:
@@ -135,7 +150,7 @@ def failure_walks(dataset: Any, failures: list[dict[str, Any]], config: RefineCo
             text = start.sentence or a.states[q0].description
             hit = [int(i) for i in pool if dataset.texts[int(i)] == text]
             init = hit[0] if hit else int(pool[0])
-        word = np.asarray(f["word"], dtype=bool)
+        word = np.asarray(f.word, dtype=bool)
         classes = [s.classify(v) for v in word]
         for c in range(config.copies):
             if c == 0:
@@ -198,9 +213,12 @@ def refine(
     """Rounds of check / add / train on ``trainer`` until no failure, ``config.rounds`` rounds,
     or ``deadline`` (a ``time.perf_counter()`` value). ``make_tracker(net)`` builds a Tracker on
     a copy of the network. Returns the record stored in the model's metadata."""
+    from clare import progress
+
     say = log or (lambda _m: None)
     record: dict[str, Any] = {"config": config.to_dict(), "seed": seed + 7919, "rounds": [],
                               "added_walks": 0}
+    bar = progress.new(config.rounds + 1, "refine", unit="check")
     split = trainer.ds.splits["train"]
     last_round = 0.0
     for r in range(config.rounds + 1):
@@ -211,17 +229,19 @@ def refine(
         checked = time.perf_counter() - t0
         by_task: dict[str, int] = {}
         for f in failures:
-            name = trainer.ds.info.tasks[f["task"]]
+            name = trainer.ds.info.tasks[f.task]
             by_task[name] = by_task.get(name, 0) + 1
         entry: dict[str, Any] = {"round": r, "failing_words": len(failures), "by_task": by_task,
                                  "check_seconds": round(checked, 2)}
         if failures:
-            f = min(failures, key=lambda x: x["first"])
-            entry["shortest"] = {"task": trainer.ds.info.tasks[f["task"]],
-                                 "start": None if f["start"] is None else f["start"].state,
-                                 "first": f["first"]}
+            f = min(failures, key=lambda x: x.first)
+            entry["shortest"] = {"task": trainer.ds.info.tasks[f.task],
+                                 "start": None if f.start is None else f.start.state,
+                                 "first": f.first}
         record["rounds"].append(entry)
         say(f"refine round {r}: {len(failures)} failing words {by_task} ({checked:.1f}s check)")
+        bar.set_postfix_str(f"{len(failures)} failing words")
+        bar.update(1)
         if not failures or r == config.rounds:
             break
         estimate = checked + max(last_round, 0.0)
@@ -259,6 +279,7 @@ def refine(
             say(f"refine round {r}: held-out walks got worse ({after['state_acc']:.4%}); "
                 "reverted to the round's starting weights")
             break
+    bar.close()
     final = record["rounds"][-1]
     record["passed"] = final["failing_words"] == 0
     return record
