@@ -36,15 +36,22 @@ def enabled(requested: bool | None = None) -> bool:
     return os.environ.get("CLARE_PROGRESS") == "1" or sys.stderr.isatty()
 
 
+def new(total: float | None, desc: str, unit: str = "it", initial: float = 0,
+        show: bool | None = None) -> Any:
+    """A tqdm bar on stderr (what: ``desc``; how far: n of ``total`` ``unit``; ETA); the caller
+    closes it. When it does not show (:func:`enabled`) it is a silent stand-in with the same
+    methods."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, desc=desc, unit=unit, file=sys.stderr,
+                dynamic_ncols=True, leave=False, disable=not enabled(show))
+
+
 @contextmanager
 def bar(total: float | None, desc: str, unit: str = "it", initial: float = 0,
         show: bool | None = None) -> Iterator[Any]:
-    """A tqdm bar on stderr (what: ``desc``; how far: n of ``total`` ``unit``; ETA), closed on
-    exit; a silent stand-in with the same methods when it does not show (:func:`enabled`)."""
-    from tqdm import tqdm
-
-    b = tqdm(total=total, initial=initial, desc=desc, unit=unit, file=sys.stderr,
-             dynamic_ncols=True, leave=False, disable=not enabled(show))
+    """:func:`new`'s bar, closed on exit."""
+    b = new(total, desc, unit, initial, show)
     try:
         yield b
     finally:

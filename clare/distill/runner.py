@@ -26,7 +26,7 @@ from clare.distill.paraphrases import ParaphraseSet
 from clare.distill.refine import RefineConfig
 from clare.distill.refine import refine as refine_loop
 from clare.distill.tracker import Tracker
-from clare.distill.train import Run, TrainConfig, Trainer, _determinism, load_checkpoint
+from clare.distill.train import Run, TrainConfig, Trainer, determinism, load_checkpoint
 from clare.threads import torch_threads
 
 
@@ -59,10 +59,11 @@ def distill(
 ) -> DistillResult:
     """Distil ``automata`` (one family) into a tracker saved in ``out_dir``.
 
-    With ``refine`` (rounds > 0), the first fit stops after 2 perfect evaluations (not
-    ``train.patience``) or at 75% of ``train.budget``, and
-    counterexample-guided refinement (:mod:`.refine`) the rest; its rounds are recorded in the
-    metadata under ``refine``. ``rejects``: sentences to refuse (:func:`.dataset.build`)."""
+    With ``refine`` (rounds > 0), the first fit stops after ``refine.fit_patience`` perfect
+    evaluations (at most ``train.patience``) or at ``refine.fit_budget`` of ``train.budget``
+    (said in the log), and counterexample-guided refinement (:mod:`.refine`) the rest; its
+    rounds are recorded in the metadata under ``refine``. ``rejects``: sentences to refuse
+    (:func:`.dataset.build`)."""
     out = Path(out_dir)
     train = train or TrainConfig()
     data = data or ds_mod.DataConfig()
@@ -82,10 +83,12 @@ def distill(
     refining = refine is not None and refine.rounds > 0
     t_train = time.perf_counter()
     first = train
-    if refining:  # converge sooner (2 perfect evaluations, not 5): refinement does the rest
-        first = replace(train, patience=min(train.patience, 2))
+    if refining:  # converge sooner: refinement does the rest
+        first = replace(train, patience=min(train.patience, refine.fit_patience))
         if train.budget is not None:
-            first = replace(first, budget=0.75 * train.budget)
+            first = replace(first, budget=refine.fit_budget * train.budget)
+        say(f"first fit before refinement: patience {first.patience} (not {train.patience}), "
+            f"budget {first.budget if first.budget is None else round(first.budget, 1)} s")
     trainer = Trainer(dataset, first, aux=aux)
     ckpt = out / "checkpoint"
     if restart and ckpt.exists():
@@ -108,11 +111,11 @@ def distill(
     refined = None
     if refining:
         deadline = None if train.budget is None else t_train + train.budget
-        with _determinism(train.threads):
+        with determinism(train.threads):
             refined = refine_loop(trainer, lambda net: Tracker(net, dict(meta), enc), refine,
                                   deadline, seed=train.seed, log=say)
         run = trainer.run
-    with _determinism(train.threads):
+    with determinism(train.threads):
         final = trainer.evaluate_all()
     say(f"stopped ({run.stopped}) after {run.step} steps, {run.seconds:.1f}s; "
         f"best step {run.best_step}")

@@ -56,7 +56,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -132,7 +131,7 @@ class TrainConfig:
 
 
 @contextmanager
-def _determinism(threads: int) -> Iterator[None]:
+def determinism(threads: int) -> Iterator[None]:
     """Within the block: a fixed thread count and deterministic algorithms; restored after, so a
     training run leaves the process's torch settings as it found them."""
     det = torch.are_deterministic_algorithms_enabled()
@@ -461,7 +460,7 @@ class Trainer:
         progress: bool | None = None,
         on_eval: Callable[[dict], None] | None = None,
     ) -> Run:
-        with _determinism(self.config.threads):
+        with determinism(self.config.threads):
             return self._fit(checkpoint_dir, progress, on_eval)
 
     def _fit(
@@ -475,10 +474,7 @@ class Trainer:
         c, run = self.config, self.run
         bar = None
         if progress_mod.enabled(progress):  # clare.progress: stderr, off with -q
-            from tqdm import tqdm
-
-            bar = tqdm(total=c.max_steps, initial=run.step, desc="train", unit="step",
-                       file=sys.stderr, dynamic_ncols=True, leave=False)
+            bar = progress_mod.new(c.max_steps, "train", unit="step", initial=run.step)
         start = time.perf_counter() - run.seconds
         losses: list[float] = []
         while not run.stopped:
