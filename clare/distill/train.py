@@ -3,22 +3,11 @@
     L = BCE(u_t, D(h_t)) + mu * BCE(u_w, D(F(start, E(w) | y))) + lambda * L_aux(M(h_t), M(g_t))
 
 over every step of every walk (the start step included), u_t = [alpha_j || q_t] (thesis 4.1.3).
-``loss="ce"`` replaces the BCE term by one softmax cross-entropy over the task block plus one over
-the state block (the outputs are then distributions).
 
 - **Grounding** (thesis 4.2): with probability ``grounding`` per step, h_t is replaced by the
   embedding of a randomly chosen training sentence of the true sub-task q_t; walks that start in a
   random state always start from h0 = E(a sentence of that state) (NL initialisation, 4.5), and
   walks from the initial state start from h0 = E(its sentence) with probability ``grounding``.
-- **Embedding noise** (``embed_noise`` sigma, off by default): task and sub-task embeddings are
-  jittered on the unit sphere at every batch, widening the margins of the sentence -> task/state
-  maps so that unseen paraphrases land on the right side (measured in docs/benchmarks.md).
-- **Sentence mixing** (``sentence_mix`` p, off by default): with probability p per position, a
-  task or sub-task embedding is replaced by normalise(l a + (1 - l) b), l ~ U(0, 1), for two
-  training sentences a, b of the *same* task or sub-task: the sentence -> task/state maps are
-  trained on the arcs between paraphrases, not only on the paraphrases, so their decision regions
-  follow the paraphrase clouds rather than a few points (mixup within a class; measured in
-  docs/benchmarks.md).
 - **NL-initialisation loss** (``init_weight`` mu, default 2): each step adds mu times the
   output loss of the start step alone, decode(F(start, E(w) | y)), on a batch of (task, sub-task,
   sentence) triples drawn uniformly over every (task, state) pair of the family and its training
@@ -26,21 +15,20 @@ the state block (the outputs are then distributions).
   them start in the initial state; this term trains the sentence -> state map of thesis 4.5 on
   every sub-task equally.
 - **Weight decay** (``weight_decay`` w, default 3; 0 gives plain Adam): AdamW's decoupled decay
-  on the read-out, i.e. the decoder and the start cell (``decay="decoder"``), or on every weight
-  (``decay="all"``). On the read-out it smooths the sentence -> state map, which otherwise bends
-  around the few training sentences of each state, and leaves the event dynamics alone; decay on
-  every weight weakened them over 10^4 steps.
+  on the read-out, i.e. the decoder and the start cell: it smooths the sentence -> state map,
+  which otherwise bends around the few training sentences of each state, and leaves the event
+  dynamics alone.
 - **Start cell** (``start_cell``, default on): the start step's own recurrent weights
-  (:mod:`clare.distill.model`). With the two terms above it raised NL initialisation from
-  held-out sentences on capture the flag from 28 to 30 of 30 on four seeds, with held-out
-  task paraphrases above 95% (docs/benchmarks.md, "With the start cell");
-  ``start_cell=False, init_weight=0, weight_decay=0`` is the thesis's training.
+  (:mod:`clare.distill.model`); ``start_cell=False, init_weight=0, weight_decay=0`` is the
+  thesis's training. What each of these choices measured, and the switches that lost (cross-
+  entropy loss, embedding noise, sentence mixing, decay of every weight; removed), is in
+  docs/benchmarks.md.
 - **Auxiliary pathway** (thesis 4.2, figure 4.11 iii): any frozen ``torch.nn.Module`` M from R^d;
   its outputs on the true sub-task embedding g_t are the targets of its outputs on h_t
   (BCE on sigmoid(M(g_t)), or MSE), weighted by ``aux_weight``. M is never updated.
 - **Validation** every ``eval_every`` steps on the dataset's held-out splits; the kept model is the
   one with the lowest loss on ``val`` (held-out walks); training stops early once ``val`` has been
-  perfect with loss below ``stop_loss`` for ``patience`` evaluations, or has not improved for
+  perfect with loss below :data:`STOP_LOSS` for ``patience`` evaluations, or has not improved for
   ``patience`` evaluations, or at ``max_steps`` / the wall-clock ``budget``.
 - **Reproducible**: one seed drives the dataset, the initial weights and every batch, grounding
   and sentence draw (a ``torch.Generator``), with deterministic algorithms and a fixed thread
@@ -73,47 +61,48 @@ from clare.distill.model import ModelConfig, TrackerNet
 from clare.errors import DistillError
 from clare.threads import torch_threads
 
+#: the loss below which a perfect validation counts towards convergence
+STOP_LOSS = 2e-3
+#: gradient-norm clipping (every run since the first; never a knob anyone turned)
+CLIP = 1.0
+#: the output loss (BCE per output); cross-entropy lost (docs/benchmarks.md) and was removed
+LOSS = "bce"
+#: switches removed with issue 15 at the value every run since used, so that the checkpoints
+#: and fingerprints of earlier runs still match (docs/benchmarks.md has what they measured)
+RETIRED = {"loss": LOSS, "clip": CLIP, "embed_noise": 0.0, "sentence_mix": 0.0,
+           "decay": "decoder"}
+
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Hyper-parameters of a run (all recorded in the checkpoint)."""
+    """What a user sets for a training run (all recorded in the checkpoint)."""
 
     seed: int = 0
     batch_size: int = 128
     lr: float = 3e-3
     max_steps: int = 20000
+    #: wall-clock seconds (None: no limit; the commands' default is clare.commands.options)
     budget: float | None = None
     eval_every: int = 100
     patience: int = 5
-    stop_loss: float = 2e-3
     grounding: float = 0.25
     decoder_hidden: int = 256
-    loss: str = "bce"
-    clip: float = 1.0
     threads: int = 1
+    #: weight of the auxiliary pathway's loss (with an ``aux`` module; thesis figure 4.11 iii)
     aux_weight: float = 0.0
     aux_loss: str = "bce"
-    embed_noise: float = 0.0
-    sentence_mix: float = 0.0
     weight_decay: float = 3.0
     init_weight: float = 2.0
-    decay: str = "decoder"
     start_cell: bool = True
     reject_weight: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.loss not in ("bce", "ce"):
-            raise DistillError(f"loss must be 'bce' or 'ce', got {self.loss!r}")
         if self.aux_loss not in ("bce", "mse"):
             raise DistillError(f"aux_loss must be 'bce' or 'mse', got {self.aux_loss!r}")
         if not 0.0 <= self.grounding <= 1.0:
             raise DistillError(f"grounding must be a probability, got {self.grounding}")
-        if self.decay not in ("all", "decoder"):
-            raise DistillError(f"decay must be 'all' or 'decoder', got {self.decay!r}")
         if self.weight_decay < 0 or self.init_weight < 0 or self.reject_weight < 0:
             raise DistillError("weight_decay, init_weight and reject_weight must be >= 0")
-        if not 0.0 <= self.sentence_mix <= 1.0:
-            raise DistillError(f"sentence_mix must be a probability, got {self.sentence_mix}")
         if self.batch_size < 1 or self.max_steps < 0 or self.eval_every < 1:
             raise DistillError("batch_size, eval_every must be >= 1 and max_steps >= 0")
 
@@ -122,8 +111,8 @@ class TrainConfig:
 
     def fingerprint(self) -> dict[str, object]:
         """The settings a resumed run must share (budget and step limits may change)."""
-        d = self.to_dict()
-        for k in ("budget", "max_steps", "patience", "stop_loss"):
+        d = {**self.to_dict(), **RETIRED}
+        for k in ("budget", "max_steps", "patience"):
             d.pop(k)
         if d["reject_weight"] == 1.0:  # the default: checkpoints from before it existed resume
             d.pop("reject_weight")
@@ -190,12 +179,12 @@ class _Pools:
 
 
 def _optimizer(net: nn.Module, config: TrainConfig) -> torch.optim.Optimizer:
-    """Adam, or AdamW when ``weight_decay`` > 0, decaying every weight (``decay="all"``) or
-    only the read-out's (``decay="decoder"``: the decoder and the start cell W_s where there is
-    one, i.e. the sentence -> state map, not the event dynamics)."""
+    """Adam, or AdamW when ``weight_decay`` > 0, decaying only the read-out's weights (the
+    decoder and the start cell W_s where there is one, i.e. the sentence -> state map, not the
+    event dynamics)."""
     if config.weight_decay <= 0:
         return torch.optim.Adam(net.parameters(), lr=config.lr)
-    scope = ("",) if config.decay == "all" else ("decoder.", "w_s.")
+    scope = ("decoder.", "w_s.")
     decayed: list[nn.Parameter] = []
     rest: list[nn.Parameter] = []
     for name, p in net.named_parameters():
@@ -203,24 +192,6 @@ def _optimizer(net: nn.Module, config: TrainConfig) -> torch.optim.Optimizer:
     groups = [{"params": decayed, "weight_decay": config.weight_decay},
               {"params": rest, "weight_decay": 0.0}]
     return torch.optim.AdamW([g for g in groups if g["params"]], lr=config.lr)
-
-
-def _jitter(v: torch.Tensor, sigma: float, gen: torch.Generator) -> torch.Tensor:
-    """Embedding-noise augmentation: normalise(v + sigma * n), n ~ N(0, I/d), so |sigma n| ~ sigma
-    (a unit vector moves by about ``sigma``; cosine to the original ~ 1/sqrt(1 + sigma^2))."""
-    n = torch.randn(v.shape, generator=gen) * (v.shape[-1] ** -0.5)
-    out = v + sigma * n
-    return out / out.norm(dim=-1, keepdim=True).clamp(min=1e-12)
-
-
-def _mix(v: torch.Tensor, other: torch.Tensor, p: float, gen: torch.Generator) -> torch.Tensor:
-    """Sentence mixing: where a coin with probability ``p`` comes up, normalise(l v + (1 - l) o)
-    with l ~ U(0, 1); ``other`` holds embeddings of other sentences of the same class."""
-    lam = torch.rand(v.shape[:-1], generator=gen)[..., None]
-    mixed = lam * v + (1.0 - lam) * other
-    mixed = mixed / mixed.norm(dim=-1, keepdim=True).clamp(min=1e-12)
-    coin = torch.rand(v.shape[:-1], generator=gen)[..., None] < p
-    return torch.where(coin, mixed, v)
 
 
 def _targets(info_tasks: int, n_out: int, task: torch.Tensor, states: torch.Tensor) -> torch.Tensor:
@@ -346,15 +317,6 @@ class Trainer:
         n = self.pools.state_n[task[:, None], lq]
         ks = (torch.rand(lq.shape, generator=g) * n).long()
         g_emb = self.emb[self.pools.state[task[:, None], lq, ks]]
-        if c.sentence_mix > 0:  # draws nothing when off, so old runs replay bit for bit
-            k2 = (torch.rand(len(idx), generator=g) * self.pools.task_n[task]).long()
-            y = _mix(y, self.emb[self.pools.task[task, k2]], c.sentence_mix, g)
-            ks2 = (torch.rand(lq.shape, generator=g) * n).long()
-            g_emb = _mix(g_emb, self.emb[self.pools.state[task[:, None], lq, ks2]],
-                         c.sentence_mix, g)
-        if c.embed_noise > 0:
-            y = _jitter(y, c.embed_noise, g)
-            g_emb = _jitter(g_emb, c.embed_noise, g)
         ground = (torch.rand(len(idx), T, generator=g) < c.grounding) & (states[:, :T] >= 0)
         start_g = tr.random_start[idx] | (torch.rand(len(idx), generator=g) < c.grounding)
         h0 = torch.where(start_g[:, None], g_emb[:, 0], torch.zeros(1, self.ds.dim))
@@ -375,13 +337,13 @@ class Trainer:
     def _init_loss(self, y, w, task, state):  # noqa: ANN001, ANN202
         logits = self.net.decode(self.net.start(w, self.net.context(y)))
         u = _targets(self.n_tasks, logits.shape[-1], task, state[:, None])[:, 0]
-        return output_loss(logits, u, self.n_tasks, self.config.loss).mean()
+        return output_loss(logits, u, self.n_tasks, LOSS).mean()
 
     def _reject_loss(self) -> torch.Tensor:
         """Refusal (``reject_weight``): a task sentence that means no task (or two tasks
         equally) gets task targets 0 (1/2 on each); a sub-task sentence that means nothing,
-        given a real task, gets state targets 0 and the true task. With ``loss="ce"`` a zero
-        block is a uniform distribution. Start steps only, like the NL-initialisation loss."""
+        given a real task, gets state targets 0 and the true task. Start steps only, like the
+        NL-initialisation loss."""
         g, B, J = self.gen, self.config.batch_size, self.n_tasks
         k = torch.randint(len(self.rejects), (B,), generator=g)
         y = self.emb[self.rejects[k]]
@@ -401,18 +363,13 @@ class Trainer:
         return loss
 
     def _block_loss(self, logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-        if self.config.loss == "bce":
-            return F.binary_cross_entropy_with_logits(logits, target, reduction="none").sum(-1)
-        dist = torch.where(target.sum(-1, keepdim=True) > 0, target,
-                           torch.full_like(target, 1.0 / target.shape[-1]))
-        dist = dist / dist.sum(-1, keepdim=True)
-        return -(dist * F.log_softmax(logits, -1)).sum(-1)
+        return F.binary_cross_entropy_with_logits(logits, target, reduction="none").sum(-1)
 
     def _loss(self, y, h0, events, ground, g_emb, task, states):  # noqa: ANN001, ANN202
         hidden, logits = self.net.unroll(y, h0, events, ground, g_emb[:, :-1])
         u = _targets(self.n_tasks, logits.shape[-1], task, states)
         valid = states >= 0
-        per = output_loss(logits, u, self.n_tasks, self.config.loss)
+        per = output_loss(logits, u, self.n_tasks, LOSS)
         loss = per[valid].mean()
         if self.aux is not None and self.config.aux_weight > 0:
             with torch.no_grad():
@@ -434,8 +391,7 @@ class Trainer:
             loss = loss + self.config.reject_weight * self._reject_loss()
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
-        if self.config.clip:
-            nn.utils.clip_grad_norm_(self.net.parameters(), self.config.clip)
+        nn.utils.clip_grad_norm_(self.net.parameters(), CLIP)
         self.opt.step()
         self.run.step += 1
         return float(loss.detach())
@@ -445,8 +401,7 @@ class Trainer:
     @torch.no_grad()
     def evaluate(self, name: str, chunk: int = 2048) -> dict[str, float]:
         """Loss and accuracies of the current model on one held-out split."""
-        return evaluate_split(self.net, self.emb, self.evals[name], self.n_tasks,
-                              self.config.loss, chunk)
+        return evaluate_split(self.net, self.emb, self.evals[name], self.n_tasks, LOSS, chunk)
 
     def evaluate_all(self) -> dict[str, dict[str, float]]:
         self.net.eval()
@@ -518,7 +473,7 @@ class Trainer:
             self.best_state = {k: v.detach().clone() for k, v in self.net.state_dict().items()}
         else:
             run.evals_since_best += 1
-        perfect = val["state_acc"] == 1.0 and val["task_acc"] == 1.0 and val["loss"] < c.stop_loss
+        perfect = val["state_acc"] == 1.0 and val["task_acc"] == 1.0 and val["loss"] < STOP_LOSS
         run.perfect_streak = run.perfect_streak + 1 if perfect else 0
         if run.perfect_streak >= c.patience:
             run.stopped = "converged"

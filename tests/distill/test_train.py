@@ -129,32 +129,6 @@ def test_auxiliary_pathway_uses_a_frozen_module(ctf_data):
     assert np.isfinite(with_aux.run.history[-1]["train_loss"])
 
 
-def test_sentence_mix_stays_on_the_arc_between_two_classmates():
-    from clare.distill.train import _mix
-
-    gen = torch.Generator().manual_seed(0)
-    a = torch.nn.functional.normalize(torch.randn(500, 16, generator=gen), dim=-1)
-    b = torch.nn.functional.normalize(torch.randn(500, 16, generator=gen), dim=-1)
-    out = _mix(a, b, 0.5, gen)
-    assert torch.allclose(out.norm(dim=-1), torch.ones(500), atol=1e-5)
-    # each output is a or lies in the cone of {a, b}: cosine to the sum is at least that of a
-    kept = (out == a).all(-1)
-    assert 150 < int(kept.sum()) < 350  # p = 0.5
-    s = torch.nn.functional.normalize(a + b, dim=-1)
-    m = ~kept
-    lo = torch.minimum((a * s).sum(-1), (b * s).sum(-1))
-    assert ((out * s).sum(-1)[m] >= lo[m] - 1e-5).all()
-
-
-def test_sentence_mix_is_reproducible_and_changes_the_fit(ctf_data):
-    a, b, off = (fitted_weights(ctf_data, sentence_mix=m) for m in (0.5, 0.5, 0.0))
-    assert all(torch.equal(a[k], b[k]) for k in a)
-    assert any(not torch.equal(a[k], off[k]) for k in a)
-    for bad in (1.5, -0.1):
-        with pytest.raises(DistillError, match="sentence_mix must be a probability"):
-            TrainConfig(sentence_mix=bad)
-
-
 def test_init_batch_draws_every_sub_task_with_its_own_sentences(ctf_data):
     t = Trainer(ctf_data, tiny_train(init_weight=1.0, batch_size=512))
     y, w, task, state = t._init_batch()
@@ -188,16 +162,14 @@ def test_init_loss_raises_nl_init_accuracy_on_training_sentences(ctf_data):
 
 
 def test_decoder_decay_leaves_the_gru_weights_alone(ctf_data):
-    t = Trainer(ctf_data, tiny_train(weight_decay=3.0, decay="decoder", start_cell=False))
+    t = Trainer(ctf_data, tiny_train(weight_decay=3.0, start_cell=False))
     decay = {id(p): g["weight_decay"] for g in t.opt.param_groups for p in g["params"]}
     for name, p in t.net.named_parameters():
         assert decay[id(p)] == (3.0 if name.startswith("decoder.") else 0.0), name
-    own = Trainer(ctf_data, tiny_train(weight_decay=3.0, decay="decoder", start_cell=True))
+    own = Trainer(ctf_data, tiny_train(weight_decay=3.0, start_cell=True))
     decay = {id(p): g["weight_decay"] for g in own.opt.param_groups for p in g["params"]}
     for name, p in own.net.named_parameters():  # the start cell is part of the read-out
         assert decay[id(p)] == (3.0 if name.startswith(("decoder.", "w_s.")) else 0.0), name
-    every = Trainer(ctf_data, tiny_train(weight_decay=3.0, decay="all"))
-    assert {g["weight_decay"] for g in every.opt.param_groups} == {3.0}
     assert type(Trainer(ctf_data, tiny_train(weight_decay=0.0)).opt) is torch.optim.Adam
 
 
@@ -231,3 +203,18 @@ def test_refusal_loss_drives_task_outputs_down_on_off_topic_and_halves_ambiguous
     # (a tiny model on the hashing encoder: the effect is clear, not complete)
     assert on[none].max(1).values.mean() < off[none].max(1).values.mean() - 0.15
     assert (on[~none] - 0.5).abs().mean() < (off[~none] - 0.5).abs().mean()
+
+
+def test_slimmed_train_config_keeps_the_fingerprint_of_earlier_checkpoints():
+    """Issue 15 removed TrainConfig's lost ablation switches (loss, clip, embed_noise,
+    sentence_mix, decay) and the fixed stop_loss: a checkpoint written before (fingerprint
+    recorded from 418aaef's TrainConfig()) must still resume."""
+    before = {"seed": 0, "batch_size": 128, "lr": 0.003, "eval_every": 100, "grounding": 0.25,
+              "decoder_hidden": 256, "loss": "bce", "clip": 1.0, "threads": 1,
+              "aux_weight": 0.0, "aux_loss": "bce", "embed_noise": 0.0, "sentence_mix": 0.0,
+              "weight_decay": 3.0, "init_weight": 2.0, "decay": "decoder", "start_cell": True}
+    assert TrainConfig().fingerprint() == before
+    assert len(TrainConfig.__dataclass_fields__) == 16
+    for gone in ("loss", "embed_noise", "sentence_mix", "decay", "clip", "stop_loss"):
+        with pytest.raises(TypeError):
+            TrainConfig(**{gone: 0})
