@@ -17,7 +17,8 @@ Fixtures:
 - ``clare_strategies``: the module :mod:`clare.verify.strategies` (hypothesis strategies for
   event vectors, words, coverage-biased walks, random automata and task files).
 - ``clare_settings``: the settings the command line gives ``clare_check``: ``--clare-depth``,
-  ``--clare-epsilon``, ``--clare-delta`` (each left out: the default suite's value).
+  ``--clare-epsilon``, ``--clare-delta`` (each left out: the default suite's value, from
+  :mod:`clare.verify.settings`, the one place the defaults are defined).
 """
 
 from __future__ import annotations
@@ -26,18 +27,20 @@ from typing import Any
 
 import pytest
 
+#: the suite settings the command line can change, and their options
+OPTIONS = {"depth": ("--clare-depth", int, "exhaustive depth"),
+           "epsilon": ("--clare-epsilon", float, "statistical epsilon"),
+           "delta": ("--clare-delta", float, "statistical delta")}
+
 
 def pytest_addoption(parser: Any) -> None:
+    from clare.verify.settings import DEFAULTS  # import-light: dataclasses and clare.errors
+
     group = parser.getgroup("clare", "clare verification checks")
-    group.addoption("--clare-depth", type=int, default=None,
-                    help="exhaustive depth of the clare_check fixture (default: the default "
-                    "suite's, 6)")
-    group.addoption("--clare-epsilon", type=float, default=None,
-                    help="statistical epsilon of the clare_check fixture (default: the default "
-                    "suite's, 0.001)")
-    group.addoption("--clare-delta", type=float, default=None,
-                    help="statistical delta of the clare_check fixture (default: the default "
-                    "suite's, 0.001)")
+    for name, (flag, kind, what) in OPTIONS.items():
+        group.addoption(flag, type=kind, default=None,
+                        help=f"{what} of the clare_check fixture (default: the default suite's, "
+                        f"{getattr(DEFAULTS, name):g})")
 
 
 @pytest.fixture
@@ -46,9 +49,7 @@ def clare_settings(request: Any) -> dict[str, Any]:
     (:mod:`clare.verify.settings`), changed by the ``--clare-*`` options."""
     from clare.verify.settings import DEFAULTS
 
-    opt = request.config.getoption
-    given = {"depth": opt("--clare-depth"), "epsilon": opt("--clare-epsilon"),
-             "delta": opt("--clare-delta")}
+    given = {name: request.config.getoption(flag) for name, (flag, _, _) in OPTIONS.items()}
     return {k: getattr(DEFAULTS, k) if v is None else v for k, v in given.items()}
 
 
