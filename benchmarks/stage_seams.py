@@ -20,7 +20,7 @@ FILES = [
     "clare/verify/report.py", "clare/verify/certificate.py", "clare/verify/verify_model.py",
     "clare/verify/suite.py", "clare/verify/settings.py", "clare/verify/pytest_plugin.py",
     "clare/distill/train.py", "clare/distill/runner.py", "clare/distill/refine.py",
-    "clare/progress.py",
+    "clare/progress.py", "clare/commands/options.py", "clare/distill/results.py",
 ]
 
 

@@ -34,12 +34,9 @@ def add_training(parser: argparse.ArgumentParser, lengths: bool = True) -> None:
     """The training options (defaults from the config dataclasses). ``lengths``: also the walk
     length options (``clare pipeline`` leaves them out: its ``--max-length`` would be ambiguous
     beside verification's)."""
-    from clare.distill.dataset import DataConfig
-    from clare.distill.refine import RefineConfig
     from clare.distill.train import TrainConfig
-    from clare.distill.walks import WalkConfig
 
-    t, w, d, r = TrainConfig(), WalkConfig(), DataConfig(), RefineConfig()
+    t = TrainConfig()
     parser.add_argument("--encoder", default=None, metavar="NAME",
                         help="sentence encoder: all-MiniLM-L6-v2 (default), a local model "
                         "directory, a model id in the local HF cache, or hash-<dim> (tests)")
@@ -77,6 +74,19 @@ def add_training(parser: argparse.ArgumentParser, lengths: bool = True) -> None:
     parser.add_argument("--patience", type=int, default=t.patience, metavar="N",
                         help=f"validations without improvement before stopping (default "
                         f"{t.patience})")
+    _add_walks(parser, lengths)
+    parser.add_argument("--threads", type=int, default=t.threads, metavar="N",
+                        help=f"torch threads (default {t.threads}: fastest on a shared 2-core "
+                        "machine)")
+
+
+def _add_walks(parser: argparse.ArgumentParser, lengths: bool) -> None:
+    """The training data's and refinement's options (part of :func:`add_training`)."""
+    from clare.distill.dataset import DataConfig
+    from clare.distill.refine import RefineConfig
+    from clare.distill.walks import WalkConfig
+
+    w, d, r = WalkConfig(), DataConfig(), RefineConfig()
     parser.add_argument("--walks", type=int, default=w.walks, metavar="N",
                         help=f"training walks per automaton (default {w.walks})")
     if lengths:
@@ -92,9 +102,6 @@ def add_training(parser: argparse.ArgumentParser, lengths: bool = True) -> None:
     parser.add_argument("--refine-rounds", type=int, default=r.rounds, metavar="N",
                         help="counterexample-guided refinement rounds after the first fit "
                         f"(default {r.rounds}; 0 turns it off; docs/distill.md)")
-    parser.add_argument("--threads", type=int, default=t.threads, metavar="N",
-                        help=f"torch threads (default {t.threads}: fastest on a shared 2-core "
-                        "machine)")
 
 
 def training_configs(args: argparse.Namespace) -> tuple[Any, Any, Any]:

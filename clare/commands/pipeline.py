@@ -34,8 +34,17 @@ from typing import TYPE_CHECKING, Any
 from clare.commands import options
 from clare.errors import UsageError
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # the stages' types, imported lazily at run time (torch)
+    from clare.automata.automaton import Automaton
+    from clare.distill.dataset import DataConfig
+    from clare.distill.paraphrases import ParaphraseSet
+    from clare.distill.refine import RefineConfig
+    from clare.distill.results import DistillMetrics
+    from clare.distill.tracker import Tracker
+    from clare.distill.train import TrainConfig
+    from clare.verify.certificate import Bundle
     from clare.verify.report import StageRecord
+    from clare.verify.settings import SuiteConfig
 
 HELP = "check, compile, distil and verify, and write a report"
 
@@ -58,33 +67,33 @@ class Settings:
     tasks: tuple[str, ...]
     out: Path
     encoder: str | None
-    data: Any  # clare.distill.dataset.DataConfig (imported lazily: torch)
-    train: Any  # clare.distill.train.TrainConfig
-    refine: Any  # clare.distill.refine.RefineConfig | None
-    suite: Any  # clare.verify.settings.SuiteConfig
+    data: DataConfig
+    train: TrainConfig
+    refine: RefineConfig | None
+    suite: SuiteConfig
     threads: int
     force: bool
 
 
 @dataclass(frozen=True)
 class Compiled:
-    automata: tuple[Any, ...]  # clare.automata.Automaton
+    automata: tuple[Automaton, ...]
     hashes: tuple[str, ...]
-    paraphrases: tuple[Any, ...]  # clare.distill.paraphrases.ParaphraseSet
+    paraphrases: tuple[ParaphraseSet, ...]
     paraphrase_hashes: tuple[str | None, ...]
 
 
 @dataclass(frozen=True)
 class Distilled:
-    tracker: Any  # clare.distill.tracker.Tracker
-    metrics: Any  # clare.distill.results.DistillMetrics
+    tracker: Tracker
+    metrics: DistillMetrics
     model_hash: str
     key: str
 
 
 @dataclass(frozen=True)
 class Verified:
-    bundle: Any  # clare.verify.certificate.Bundle
+    bundle: Bundle
 
 
 class Record:
@@ -263,7 +272,7 @@ def rollouts(c: Compiled, d: Distilled, v: Verified, seed: int) -> dict[str, lis
 
 
 def report_stage(s: Settings, c: Compiled, d: Distilled, v: Verified,
-                 stages: list[Any]) -> tuple[Path, Path]:
+                 stages: list[StageRecord]) -> tuple[Path, Path]:
     """``report.html`` and ``report.md``."""
     from clare.verify import report
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from clare.errors import UsageError
 from clare.verify import certificate
@@ -13,9 +13,12 @@ from clare.verify.pair import Pair
 from clare.verify.suite import SuiteConfig, methods, run
 from clare.verify.tracker import TrackerSUL
 
+if TYPE_CHECKING:
+    from clare.distill.tracker import Tracker
+
 
 def verify_tracker(
-    tracker: Any,
+    tracker: Tracker,
     model_dir: str | Path | None,
     config: SuiteConfig,
     sentences: dict[str, list[str]] | None = None,
