@@ -59,10 +59,12 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--n, --heldout-n and --llm cannot be negative")
     if not 0.0 < args.heldout_fraction < 1.0:
         raise UsageError("--heldout-fraction must be in (0, 1)")
+    from clare import progress as clare_progress
+
     automata = [load_task(f) for f in args.tasks]
     records = engine.generate_family(automata, args.n, args.heldout_n, seed=args.seed,
                                      heldout=args.heldout_fraction,
-                                     progress=sys.stderr.isatty())
+                                     progress=clare_progress.enabled())
     short: dict[str, int] = {}
     for lab in engine.labels(automata):
         got = [r for r in records if r.task == lab.task and r.state == lab.state]

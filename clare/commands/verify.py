@@ -51,13 +51,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the certificate as JSON")
 
 
-def _config(args: argparse.Namespace):
+def _config(args: argparse.Namespace):  # noqa: ANN202
     from clare.commands import options
 
     return options.suite_config(args)
 
 
-def _sentences(args: argparse.Namespace) -> dict[str, list[str]] | None:
+def init_sentences(args: argparse.Namespace) -> dict[str, list[str]] | None:
+    """``--init-sentences FILE`` read (state -> sentences), or None (also used by
+    :mod:`clare.verify.bundle` for exported bundles)."""
     if not args.init_sentences:
         return None
     from clare.verify.robustness import load_sentences
@@ -128,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     if args.threads < 1:
         raise UsageError("--threads must be >= 1")
     if args.model:
-        return run_model(args, _config(args), _sentences(args))
+        return run_model(args, _config(args), init_sentences(args))
     if not args.model_dir:
         raise UsageError("give a MODEL_DIR, or --model MODULE:FACTORY --task FILE")
     model_dir = Path(args.model_dir)
@@ -140,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
         from clare.verify.bundle import run_command
 
         return run_command(args, config)
-    sentences = _sentences(args)
+    sentences = init_sentences(args)
     from clare.distill.tracker import Tracker
     from clare.outputs import check_writable
     from clare.threads import torch_threads

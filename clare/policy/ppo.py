@@ -376,8 +376,7 @@ def train(automata, tracker, out: Path, env_cfg: EnvConfig, ppo: PPOConfig,
           resume: bool = False, progress: bool = True,
           tracker_dir: str | None = None) -> TrainResult:
     """Train until a limit of ``ppo`` is reached; checkpoint into ``out``."""
-    from tqdm import tqdm
-
+    from clare import progress as progress_mod
     from clare.threads import torch_threads
 
     with torch_threads(ppo.threads):
@@ -389,8 +388,8 @@ def train(automata, tracker, out: Path, env_cfg: EnvConfig, ppo: PPOConfig,
         start_frames = trainer.frames
         total = ppo.frames or (ppo.iterations * trainer.env.n_worlds * ppo.steps
                                if ppo.iterations else None)
-        bar = tqdm(total=total, initial=trainer.frames, unit="frame", disable=not progress,
-                   dynamic_ncols=True)
+        bar = progress_mod.new(total, "train-policy", unit="frame", initial=trainer.frames,
+                               show=progress)
         t_start = time.perf_counter()
         try:
             while True:

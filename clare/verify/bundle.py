@@ -114,14 +114,25 @@ def verify_bundle(bundle: Any, config: Any, sentences: dict[str, list[str]] | No
             raise UsageError(f"no task named {unknown} in this bundle",
                              hint=f"its tasks are {[a.name for a in family]}")
         family = [a for a in family if a.name in set(tasks)]
+    from clare import progress
+    from clare.verify.suite import methods
+
     certs = []
-    for a in family:
-        verdicts = run(Pair(a, BundleSUL(bundle, a)), config, sentences)
-        certs.append(certificate.certificate(
-            a, verdicts, model=bundle.hash, encoder=bundle.manifest["encoder"].get("id"),
-            task=a.task, extra={"bundle": str(bundle.root), "engine": bundle.engine.name,
-                                "exported_from": bundle.manifest["model"]["hash"]}))
+    with progress.bar(len(family) * len(methods(config)), "verify", unit="check") as bar:
+        for a in family:
+            verdicts = run(Pair(a, BundleSUL(bundle, a)), config, sentences,
+                           on_check=lambda _m: bar.update(1))
+            certs.append(_certificate(bundle, a, verdicts))
     return certificate.bundle(certs)
+
+
+def _certificate(bundle: Any, a: Any, verdicts: list) -> dict[str, Any]:
+    from clare.verify import certificate
+
+    return certificate.certificate(
+        a, verdicts, model=bundle.hash, encoder=bundle.manifest["encoder"].get("id"),
+        task=a.task, extra={"bundle": str(bundle.root), "engine": bundle.engine.name,
+                            "exported_from": bundle.manifest["model"]["hash"]})
 
 
 class _LazyEncoder:
@@ -147,9 +158,9 @@ def run_command(args: argparse.Namespace, config: Any) -> int:
 
     if args.extract:
         raise UsageError("--extract is not offered for bundles", hint="extract from MODEL_DIR")
-    from clare.commands.verify import _sentences
+    from clare.commands.verify import init_sentences
 
-    sentences = _sentences(args)
+    sentences = init_sentences(args)
     root = Path(args.model_dir)
     docs = []
     for engine in ("numpy", "onnx"):
