@@ -73,3 +73,22 @@ def test_pipeline_rerun_with_other_training_settings_retrains_the_model(tmp_path
     assert code in (0, 1), out
     assert "distill: done" in out
     assert (first, json.loads((run / "model" / "model.json").read_text())["seed"]) == (0, 1)
+
+
+def test_pipeline_cache_keys_follow_the_stage_configs(tmp_path, capsys, monkeypatch):
+    """The keys are derived from each stage's typed config and inputs (no hand-bumped tag): a
+    change of a verification setting re-runs verify only; the distilled model is reused."""
+    monkeypatch.setenv("CLARE_CACHE_DIR", str(tmp_path / "cache"))
+    run = tmp_path / "run"
+    main(["pipeline", *TASKS, "-o", str(run), *QUICK])
+    stages = json.loads((run / "stages.json").read_text())
+    capsys.readouterr()
+    main(["pipeline", *TASKS, "-o", str(run), *QUICK, "--depth", "3"])
+    out = capsys.readouterr().out
+    assert "distill: cached" in out and "verify: checking" in out
+    again = json.loads((run / "stages.json").read_text())
+    assert again["distill"] == stages["distill"]
+    assert again["verify"]["key"] != stages["verify"]["key"]
+    cert = json.loads((run / "certificate.json").read_text())
+    assert {c["parameters"]["depth"] for d in cert["certificates"] for c in d["checks"]
+            if c["method"] == "exhaustive"} == {3}
