@@ -5,7 +5,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from clare.automata import hopcroft
 from clare.automata.minimize import minimize, minimize_table, partition
+from clare.automata.minimize_fast import Tuning
+from clare.automata.minimize_fast import partition as fast_partition
 from clare.automata.strategies import automata, words
 from clare.automata.table import Table, lower
 
@@ -89,8 +92,9 @@ def _same_partition(x: np.ndarray, y: np.ndarray) -> bool:
 @settings(max_examples=50, deadline=None)
 @given(tables(), st.sampled_from((0.0, 0.25, float("inf"))))
 def test_partition_agrees_with_moore(t, dense_fraction):
-    block = partition(t, dense_fraction=dense_fraction)
+    block = fast_partition(t, Tuning(dense_fraction=dense_fraction))
     assert _same_partition(block, _moore_classes(t))
+    assert block.tolist() == hopcroft.partition(t).tolist()
     # Blocks are numbered by smallest member.
     firsts = [int(np.flatnonzero(block == b)[0]) for b in range(int(block.max()) + 1)]
     assert firsts == sorted(firsts)
@@ -125,8 +129,8 @@ def test_partition_on_larger_random_tables_agrees_with_moore(n, k):
     expected = _moore_classes(t)
     for mode in ({"dense_fraction": 0.0, "small_round": 0},
                  {"dense_fraction": float("inf"), "small_round": 0},
-                 {"small_round": 10**9}, {"small_round": 500, "budget": 100}, {}):
-        assert _same_partition(partition(t, **mode), expected)
+                 {"small_round": 10**9}, {"small_round": 500, "sequential_budget": 100}, {}):
+        assert _same_partition(fast_partition(t, Tuning(**mode)), expected)
 
 
 def test_minimize_on_chain_table():
@@ -187,7 +191,7 @@ def test_partition_at_scale_agrees_with_moore(family, slow_scale):
 def test_partition_survives_hash_collisions(monkeypatch):
     # With all multipliers 1 the signature hash collides all the time, so the exact check must
     # catch it and the lexicographic fallback must give the same partition.
-    import clare.automata.minimize as mod
+    import clare.automata.minimize_fast as mod
 
     monkeypatch.setattr(mod, "_mult", lambda k: np.ones(k + 1, dtype=np.uint64))
     rng = np.random.default_rng(11)
@@ -195,7 +199,7 @@ def test_partition_survives_hash_collisions(monkeypatch):
         delta = rng.integers(0, n, (n, k))
         delta[: n // 2] %= 40
         t = Table(delta, 0, rng.integers(0, 3, n))
-        assert _same_partition(partition(t, small_round=0), _moore_classes(t))
+        assert _same_partition(fast_partition(t, Tuning(small_round=0)), _moore_classes(t))
 
 
 # Landmark passes (deep automata): forced on small tables in every combination of triggers.
@@ -204,7 +208,7 @@ LANDMARK_MODES = (
     {"landmark_min_states": 0, "deep_rounds": 1, "landmark_rounds": 1, "landmarks": 1},
     {"landmark_min_states": 0, "deep_rounds": 2, "landmark_rounds": 2, "landmark_passes": 8},
     {"landmark_min_states": 0, "small_round": 0, "landmarks": 2, "dense_fraction": 0.0},
-    {"landmark_min_states": 0, "small_round": 10**9, "budget": 5},
+    {"landmark_min_states": 0, "small_round": 10**9, "sequential_budget": 5},
     {"landmark_min_states": 0, "deep_rounds": 1, "landmark_depth": 0.5},  # never deep enough
     {"landmark_passes": 0},
 )
@@ -213,8 +217,9 @@ LANDMARK_MODES = (
 @settings(max_examples=30, deadline=None)
 @given(tables(), st.sampled_from(LANDMARK_MODES))
 def test_partition_with_landmark_passes_agrees_with_moore(t, mode):
-    block = partition(t, **mode)
+    block = fast_partition(t, Tuning(**mode))
     assert _same_partition(block, _moore_classes(t))
+    assert block.tolist() == hopcroft.partition(t).tolist()
     firsts = [int(np.flatnonzero(block == b)[0]) for b in range(int(block.max()) + 1)]
     assert firsts == sorted(firsts)
 
@@ -255,11 +260,11 @@ def _doubled(t: Table) -> Table:
 def test_partition_on_chains_and_tori_agrees_with_moore(table):
     expected = _moore_classes(table)
     for mode in LANDMARK_MODES + ({},):
-        assert _same_partition(partition(table, **mode), expected), mode
+        assert _same_partition(fast_partition(table, Tuning(**mode)), expected), mode
 
 
 def test_landmark_distances_are_shortest_word_lengths():
-    from clare.automata.minimize import _distances_to
+    from clare.automata.minimize_fast import _distances_to, _Inverse
 
     rng = np.random.default_rng(5)
     n, k = 60, 3
@@ -267,7 +272,7 @@ def test_landmark_distances_are_shortest_word_lengths():
     delta[: n // 2] %= 7  # some states cannot reach the high-numbered ones
     t = Table(delta, 0, np.zeros(n, dtype=np.int64))
     for targets in ([5], [40, 41], [0, 13, 59], [59]):
-        got = _distances_to(t, np.array(targets), {})
+        got = _distances_to(_Inverse(t), np.array(targets))
         for q in range(n):  # brute force: BFS forwards from q
             dist, frontier, seen = 0, {q}, {q}
             while frontier and not frontier & set(targets):
@@ -281,5 +286,76 @@ def test_minimize_on_large_lock_and_torus_uses_landmarks_and_stays_exact():
     # Big enough for the default landmark passes; a doubled copy must merge back exactly.
     for t in (_lock(5000, 4), _torus(72, 4), _torus(72, 8)):
         d = _doubled(t)
-        assert _same_partition(partition(d), np.repeat(partition(t, landmark_passes=0), 2))
+        assert _same_partition(partition(d),
+                               np.repeat(fast_partition(t, Tuning(landmark_passes=0)), 2))
         assert minimize_table(d)[0].num_states == t.num_states
+
+
+# Plain Hopcroft (clare.automata.hopcroft) is the reference every engine must equal exactly:
+# both number blocks by smallest member, so equal partitions are equal arrays.
+
+
+@settings(max_examples=200, deadline=None)
+@given(tables())
+def test_hopcroft_agrees_with_moore(t):
+    block = hopcroft.partition(t)
+    assert _same_partition(block, _moore_classes(t))
+    firsts = [int(np.flatnonzero(block == b)[0]) for b in range(int(block.max()) + 1)]
+    assert firsts == sorted(firsts)
+
+
+@settings(max_examples=100, deadline=None)
+@given(tables(max_states=80, max_symbols=5), st.sampled_from(LANDMARK_MODES + ({},)))
+def test_hopcroft_fast_engine_and_moore_give_one_partition(t, mode):
+    plain = hopcroft.partition(t)
+    assert fast_partition(t, Tuning(**mode)).tolist() == plain.tolist()
+    assert partition(t).tolist() == plain.tolist()
+    assert _same_partition(plain, _moore_classes(t))
+
+
+def _benchmark_make():
+    """``make`` of benchmarks/automata.py (the benchmark's generators), loaded from its file."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "automata.py"
+    spec = importlib.util.spec_from_file_location("clare_bench_automata", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.make, mod.FAMILIES
+
+
+@pytest.mark.parametrize("k", [1, 2, 4])
+def test_hopcroft_fast_engine_and_moore_agree_on_the_benchmark_families(k):
+    make, families = _benchmark_make()
+    for family in families:
+        for n, seed in ((60, 0), (400, 1)):
+            t = make(family, n, k, seed)
+            plain = hopcroft.partition(t)
+            assert _same_partition(plain, _moore_numpy(t)), (family, n)
+            assert fast_partition(t, Tuning()).tolist() == plain.tolist(), (family, n)
+            assert fast_partition(t, Tuning(**LANDMARK_MODES[0])).tolist() == plain.tolist()
+        # Large enough for the default landmark passes (>= 4096 states).
+        t = make(family, 4200, k, 2)
+        assert fast_partition(t).tolist() == hopcroft.partition(t).tolist(), family
+
+
+def test_minimize_uses_plain_hopcroft_up_to_the_threshold_and_the_fast_engine_above(
+        monkeypatch):
+    from clare.automata import minimize as mod
+
+    calls = []
+    plain_engine, fast_engine = hopcroft.partition, fast_partition
+    monkeypatch.setattr(mod.hopcroft, "partition",
+                        lambda t: calls.append("plain") or plain_engine(t))
+    monkeypatch.setattr(mod.minimize_fast, "partition",
+                        lambda t: calls.append("fast") or fast_engine(t))
+    rng = np.random.default_rng(4)
+    for n, k, engine in ((5, 3, "plain"), (64, 4, "plain"), (65, 4, "fast"), (300, 4, "fast")):
+        delta = rng.integers(0, n, (n, k))
+        delta[: n // 2] %= max(1, n // 8)
+        t = Table(delta, 0, rng.integers(0, 2, n))
+        calls.clear()
+        got = mod.partition(t).tolist()
+        assert calls == [engine], (n, k)
+        assert got == plain_engine(t).tolist() == fast_engine(t).tolist()
