@@ -40,6 +40,8 @@ TARGETS: dict[str, list[str]] = {
     "clare/dsl/compiler.py": ["tests/dsl/test_compiler.py", "tests/dsl/test_diagnostics.py",
                               "tests/dsl/test_examples.py", "tests/dsl/test_properties.py"],
     "clare/automata/minimize.py": ["tests/automata/test_minimize.py"],
+    "clare/automata/hopcroft.py": ["tests/automata/test_minimize.py"],
+    "clare/automata/minimize_fast.py": ["tests/automata/test_minimize.py"],
     "clare/verify/exhaustive.py": ["tests/verify/test_exhaustive.py",
                                    "tests/verify/test_laws.py"],
     "clare/verify/statistical.py": ["tests/verify/test_statistical.py",

@@ -31,6 +31,7 @@ from collections.abc import Callable
 import numpy as np
 
 from clare.automata.automaton import Automaton
+from clare.automata.minimize import partition
 from clare.automata.table import Table, check_observe
 from clare.errors import LimitExceeded
 
@@ -136,10 +137,37 @@ class _GaveUp(Exception):
     """The product search hit its level cap."""
 
 
-#: Levels with at most this many pairs are expanded in plain Python (no numpy call per level).
+#: Levels with at most this many pairs are expanded in plain Python (a numpy call per level
+#: costs more than expanding a few pairs by hand: deep, narrow products such as long chains).
 NARROW = 32
-#: The narrow phase checks ``differ`` on the pairs it found once this many are pending.
+#: The narrow phase checks ``differ`` on the pairs it found once this many are pending (one
+#: vectorised call for many levels; the first distinguishing pair in discovery order is the
+#: same as checking each level at once).
 NARROW_BATCH = 4096
+
+
+class _Levels:
+    """The BFS tree of the product, level by level: for each pair, the index of its parent in
+    the previous level and the symbol that led to it (arrays or lists)."""
+
+    def __init__(self) -> None:
+        self.parents: list = []
+        self.symbols: list = []
+
+    def __len__(self) -> int:
+        return len(self.parents)
+
+    def append(self, parents, symbols) -> None:
+        self.parents.append(parents)
+        self.symbols.append(symbols)
+
+    def word_to(self, level: int, i: int) -> list[int]:
+        """The symbols from the initial pair to pair ``i`` of ``level``."""
+        word = []
+        for lv in range(level, -1, -1):
+            word.append(int(self.symbols[lv][i]))
+            i = int(self.parents[lv][i])
+        return word[::-1]
 
 
 def product_search(
@@ -149,151 +177,154 @@ def product_search(
     number of columns) that leads to a pair of states (p, q) with ``differ(p, q)`` true, or None.
 
     ``differ`` is vectorised: arrays of states of ``ta`` and ``tb`` -> bool array. The order of
-    the search is the one described in the module docstring. Large levels are expanded with
-    numpy; narrow levels (deep, narrow products such as long chains) in plain Python, many
-    levels in a row, with ``differ`` evaluated on all their pairs at once every
-    :data:`NARROW_BATCH` pairs (the first distinguishing pair in discovery order is the same
-    one). With ``max_levels``, raises ``_GaveUp`` when the search would go deeper.
+    the search is the one described in the module docstring. Wide levels are expanded with
+    numpy (:func:`_wide_level`); narrow ones (at most :data:`NARROW` pairs) in plain Python,
+    many levels in a row (:func:`_narrow`). With ``max_levels``, raises ``_GaveUp`` when the
+    search would go deeper.
     """
     if ta.num_symbols != tb.num_symbols:
         raise ValueError("the two tables must have the same symbols")
-    na, nb, k = ta.num_states, tb.num_states, ta.num_symbols
+    nb = tb.num_states
     pa = np.array([ta.initial], dtype=np.int64)
     pb = np.array([tb.initial], dtype=np.int64)
     if differ(pa, pb)[0]:
         return []
-    seen = _Visited(na * nb)
+    seen = _Visited(ta.num_states * nb)
     seen.add(pa * nb + pb)
-    parents: list = []  # per level: parent index of each pair (array or list)
-    symbols: list = []  # per level: symbol of each pair
-    da, db = ta.delta, tb.delta
+    levels = _Levels()
     flat: tuple | None = None  # the tables as flat memoryviews, for the narrow phase
-
-    def word_to(level: int, i: int) -> list[int]:
-        word = []
-        for lv in range(level, -1, -1):
-            word.append(int(symbols[lv][i]))
-            i = int(parents[lv][i])
-        return word[::-1]
-
     while pa.size:
-        if max_levels is not None and len(parents) >= max_levels:
+        if max_levels is not None and len(levels) >= max_levels:
             raise _GaveUp
         if pa.size <= NARROW:
             if flat is None:
-                flat = (memoryview(np.ascontiguousarray(da).reshape(-1)),
-                        memoryview(np.ascontiguousarray(db).reshape(-1)))
-            res = _narrow(flat, k, nb, pa, pb, seen, differ, parents, symbols, max_levels)
+                flat = (memoryview(np.ascontiguousarray(ta.delta).reshape(-1)),
+                        memoryview(np.ascontiguousarray(tb.delta).reshape(-1)))
+            res = _narrow(flat, ta.num_symbols, nb, pa * nb + pb, seen, differ, levels,
+                          max_levels)
             if isinstance(res, tuple):
-                return word_to(*res)
+                return levels.word_to(*res)
             if res is None:
                 return None
             pa, pb = res // nb, res % nb
             continue
-        sa_all = da[pa].reshape(-1).astype(np.int64)  # row-major: (parent, symbol)
-        sb_all = db[pb].reshape(-1).astype(np.int64)
-        keys = sa_all * nb + sb_all
-        fresh = np.flatnonzero(seen.fresh(keys))
-        if not fresh.size:
+        wide = _wide_level(ta, tb, pa, pb, seen, levels)
+        if wide is None:
             return None
-        _, first = np.unique(keys[fresh], return_index=True)
-        fresh = fresh[np.sort(first)]  # first discovery of each new pair, in BFS order
-        seen.add(keys[fresh])
-        parents.append(fresh // k)
-        symbols.append(fresh % k)
-        pa, pb = sa_all[fresh], sb_all[fresh]
+        pa, pb = wide
         bad = np.flatnonzero(differ(pa, pb))
         if bad.size:
-            return word_to(len(parents) - 1, int(bad[0]))
+            return levels.word_to(len(levels) - 1, int(bad[0]))
     return None
 
 
-def _narrow(
-    flat: tuple,
-    k: int,
-    nb: int,
-    pa: np.ndarray,
-    pb: np.ndarray,
-    seen: _Visited,
-    differ: Differ,
-    parents: list,
-    symbols: list,
-    max_levels: int | None,
-):
-    """Narrow levels of :func:`product_search` in plain Python, from the frontier (pa, pb).
+def _wide_level(ta: Table, tb: Table, pa: np.ndarray, pb: np.ndarray, seen: _Visited,
+                levels: _Levels) -> tuple[np.ndarray, np.ndarray] | None:
+    """The next level after the frontier (pa, pb), by numpy: its new pairs in BFS discovery
+    order, added to ``seen`` and ``levels``; None when there are none."""
+    nb, k = tb.num_states, tb.num_symbols
+    sa_all = ta.delta[pa].reshape(-1).astype(np.int64)  # row-major: (parent, symbol)
+    sb_all = tb.delta[pb].reshape(-1).astype(np.int64)
+    keys = sa_all * nb + sb_all
+    fresh = np.flatnonzero(seen.fresh(keys))
+    if not fresh.size:
+        return None
+    _, first = np.unique(keys[fresh], return_index=True)
+    fresh = fresh[np.sort(first)]  # first discovery of each new pair, in BFS order
+    seen.add(keys[fresh])
+    levels.append(fresh // k, fresh % k)
+    return sa_all[fresh], sb_all[fresh]
 
-    Appends each finished level to ``parents``/``symbols``. Returns (level, index) of the first
-    distinguishing pair, None when the search is exhausted, or the keys of the current frontier
-    (an int64 array) once it is wider than :data:`NARROW` (numpy levels resume).
-    """
-    fa, fb = flat
-    frontier = (pa * nb + pb).tolist()
-    # Pending levels (found, not yet checked), flat: keys, parent index within the previous
-    # level, symbol; level j is [starts[j], starts[j + 1]).
-    keys: list[int] = []
-    par: list[int] = []
-    sym: list[int] = []
-    starts: list[int] = []
-    local: set[int] = set()  # the pending keys
-    cap = float("inf") if max_levels is None else max_levels
 
-    def flush():
-        """Check the pending levels' pairs; add them to ``seen`` and the level lists."""
-        if not keys:
+class _Pending:
+    """Levels the narrow phase found but has not checked yet, flat: each pair's key, its parent
+    index within the previous level and its symbol; level j is ``[starts[j], starts[j + 1])``.
+    ``local`` holds the keys, for membership tests."""
+
+    def __init__(self) -> None:
+        self.clear()
+
+    def clear(self) -> None:
+        self.keys: list[int] = []
+        self.par: list[int] = []
+        self.sym: list[int] = []
+        self.starts: list[int] = []
+        self.local: set[int] = set()
+
+    def flush(self, differ: Differ, nb: int, seen: _Visited,
+              levels: _Levels) -> tuple[int, int] | None:
+        """Check the pending pairs with one call of ``differ``, move them to ``seen`` and
+        ``levels``; (level, index) of the first distinguishing one, else None."""
+        if not self.keys:
             return None
-        arr = np.array(keys, dtype=np.int64)
+        arr = np.array(self.keys, dtype=np.int64)
         bad = np.flatnonzero(differ(arr // nb, arr % nb))
-        base = len(parents)
-        bounds = starts + [len(keys)]
-        for j in range(len(starts)):
-            parents.append(par[bounds[j]:bounds[j + 1]])
-            symbols.append(sym[bounds[j]:bounds[j + 1]])
+        base = len(levels)
+        bounds = self.starts + [len(self.keys)]
+        for j in range(len(self.starts)):
+            levels.append(self.par[bounds[j]:bounds[j + 1]], self.sym[bounds[j]:bounds[j + 1]])
         seen.add(arr)
         if bad.size:
             i = int(bad[0])
-            j = bisect_right(starts, i) - 1
-            return base + j, i - starts[j]
-        keys.clear()
-        par.clear()
-        sym.clear()
-        starts.clear()
-        local.clear()
+            j = bisect_right(self.starts, i) - 1
+            return base + j, i - self.starts[j]
+        self.clear()
         return None
 
-    contains = seen.contains
-    known = seen.known
-    ks = range(k)
+
+def _narrow(flat: tuple, k: int, nb: int, frontier_keys: np.ndarray, seen: _Visited,
+            differ: Differ, levels: _Levels, max_levels: int | None):
+    """Narrow levels of :func:`product_search` in plain Python, from the frontier's keys
+    (p * nb + q).
+
+    Appends each finished level to ``levels``. Returns (level, index) of the first
+    distinguishing pair, None when the search is exhausted, or the keys of the current frontier
+    (an int64 array) once it is wider than :data:`NARROW` (numpy levels resume).
+    """
+    frontier = frontier_keys.tolist()
+    pending = _Pending()
+    cap = float("inf") if max_levels is None else max_levels
     while frontier:
-        if len(frontier) > NARROW or len(keys) >= NARROW_BATCH or (
-            len(parents) + len(starts) >= cap
+        if len(frontier) > NARROW or len(pending.keys) >= NARROW_BATCH or (
+            len(levels) + len(pending.starts) >= cap
         ):
-            found = flush()
+            found = pending.flush(differ, nb, seen, levels)
             if found is not None:
                 return found
             if len(frontier) > NARROW:
                 return np.array(frontier, dtype=np.int64)
-            if len(parents) >= cap:
+            if len(levels) >= cap:
                 raise _GaveUp
-        start = len(keys)
-        for i, key in enumerate(frontier):
-            p, q = divmod(key, nb)
-            oa, ob = p * k, q * k
-            for c in ks:
-                nk = fa[oa + c] * nb + fb[ob + c]
-                if nk in local or nk in known:
-                    continue
-                if contains(nk):
-                    known.add(nk)
-                else:
-                    local.add(nk)
-                    keys.append(nk)
-                    par.append(i)
-                    sym.append(c)
-        if len(keys) == start:
+        start = len(pending.keys)
+        _expand(flat, k, nb, frontier, seen, pending)
+        if len(pending.keys) == start:
             break
-        starts.append(start)
-        frontier = keys[start:]
-    return flush()
+        pending.starts.append(start)
+        frontier = pending.keys[start:]
+    return pending.flush(differ, nb, seen, levels)
+
+
+def _expand(flat: tuple, k: int, nb: int, frontier: list[int], seen: _Visited,
+            pending: _Pending) -> None:
+    """Append the unvisited successors of the frontier's pairs to ``pending``, in BFS order
+    (pairs in order, symbols in order within a pair)."""
+    fa, fb = flat
+    keys, par, sym, local = pending.keys, pending.par, pending.sym, pending.local
+    contains, known = seen.contains, seen.known
+    for i, key in enumerate(frontier):
+        p, q = divmod(key, nb)
+        oa, ob = p * k, q * k
+        for c in range(k):
+            nk = fa[oa + c] * nb + fb[ob + c]
+            if nk in local or nk in known:
+                continue
+            if contains(nk):
+                known.add(nk)
+            else:
+                local.add(nk)
+                keys.append(nk)
+                par.append(i)
+                sym.append(c)
 
 
 def _search(a: Automaton, b: Automaton, make_differ: Callable[..., Differ]) -> Word | None:
@@ -349,8 +380,6 @@ def find_counterexample_tables(ta: Table, tb: Table) -> list[int] | None:
     the two tables (the initial states are equivalent iff they end in the same block), and only
     when they differ does the product BFS run to the end, to find the shortest word.
     """
-    from clare.automata.minimize import partition
-
     if ta.num_symbols != tb.num_symbols:
         raise ValueError("the two tables must have the same symbols")
     oa, ob = ta.outputs, tb.outputs
