@@ -1,7 +1,8 @@
 """Mutation testing with mutmut: one module at a time, against the tests of that module.
 
 For each module named (default: all of TARGETS), the repository's ``clare/``, ``tests/``,
-``examples/`` and ``pyproject.toml`` are copied to a scratch directory, a ``[tool.mutmut]``
+``examples/``, ``benchmarks/`` (tests/automata loads the benchmark's generators) and
+``pyproject.toml`` are copied to a scratch directory, a ``[tool.mutmut]``
 section that mutates only that module and runs only its tests is appended to the copy's
 pyproject.toml (the real one is never touched), and ``mutmut run`` runs there. Printed per
 module: killed / total and the score; written to ``--out`` (default ``runs/mutation``): one
@@ -57,7 +58,7 @@ def _section(module: str, tests: list[str]) -> str:
         f'only_mutate = ["{module}"]\n'
         f"pytest_add_cli_args_test_selection = [{quoted}]\n"
         'pytest_add_cli_args = ["-p", "no:cacheprovider", "-x", "-q"]\n'
-        'also_copy = ["examples"]\n'
+        'also_copy = ["examples", "benchmarks"]\n'
     )
 
 
@@ -74,7 +75,7 @@ def run_module(module: str, tests: list[str], children: int, timeout: float,
     with tempfile.TemporaryDirectory(prefix="clare-mutmut-") as tmp:
         work = Path(tmp)
         ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
-        for name in ("clare", "tests", "examples"):
+        for name in ("clare", "tests", "examples", "benchmarks"):
             shutil.copytree(ROOT / name, work / name, ignore=ignore)
         text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
         (work / "pyproject.toml").write_text(text + _section(module, tests), encoding="utf-8")
