@@ -29,6 +29,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
 from clare.automata.automaton import Automaton
+from clare.automata.canonical import content_hash
 from clare.errors import SerializationError
 
 FORMAT = "clare.tracker/1"
@@ -43,13 +44,6 @@ MAX_SIZES = {"n_events": 4096, "dim": 1 << 14, "n_tasks": 1 << 14, "n_states": 1
 FLOAT_DTYPES = (torch.float32, torch.float16, torch.bfloat16, torch.float64)
 
 
-def automaton_hash(a: Automaton) -> str:
-    """The IR content hash (``clare.automata.canonical.content_hash``, observe="labels")."""
-    from clare.automata.canonical import content_hash
-
-    return content_hash(a, observe="labels")
-
-
 def automaton_ir(a: Automaton) -> dict[str, Any] | None:
     """The IR as ``clare.automaton/1`` JSON (so a model directory is self-contained)."""
     from clare.automata.io_json import to_dict
@@ -62,7 +56,7 @@ def describe_family(automata: list[Automaton], sources: list[str | None]) -> lis
     for a, src in zip(automata, sources, strict=True):
         out.append({
             "name": a.name,
-            "hash": automaton_hash(a),
+            "hash": content_hash(a),
             "source": src,
             "task": a.task,
             "initial": a.states[a.initial].name,

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from clare.automata.automaton import Automaton
+from clare.automata.table import bfs_order, lower
 from clare.distill.encoders import Encoder
 from clare.distill.paraphrases import ParaphraseSet
 from clare.distill.paraphrases import load as load_paraphrases
@@ -35,7 +36,6 @@ from clare.distill.walks import (
     WalkBatch,
     WalkConfig,
     random_walks,
-    reachable,
 )
 from clare.errors import DistillError
 
@@ -287,7 +287,7 @@ def build(
     # none, its training sentences) x ``init_walks`` continuations.
     parts, inits, tasks = [], [], []
     for j, a in enumerate(automata):
-        for q in reachable(a):
+        for q in bfs_order(lower(a)).tolist():  # the reachable states, BFS order
             pool = st_held[j][q] if len(st_held[j][q]) else st_train[j][q]
             for text in pool:
                 for _ in range(config.init_walks):

@@ -588,11 +588,11 @@ def evaluate_split(
 
 
 def _fingerprint(trainer: Trainer) -> dict[str, object]:
-    from clare.distill.checkpoint import automaton_hash
+    from clare.automata.canonical import content_hash
 
     ds = trainer.ds
     return {
-        "automata": [automaton_hash(a) for a in ds.automata],
+        "automata": [content_hash(a) for a in ds.automata],
         "encoder": ds.encoder_id,
         "data": ds.config.to_dict(),
         "data_seed": ds.seed,

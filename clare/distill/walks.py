@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from clare.automata.automaton import Automaton
+from clare.automata.table import bfs_order, lower
 from clare.errors import DistillError
 
 
@@ -150,18 +151,6 @@ class Coverage:
         }
 
 
-def reachable(a: Automaton) -> list[int]:
-    """States reachable from the initial state, in BFS order."""
-    seen = [a.initial]
-    mark = {a.initial}
-    for q in seen:
-        for t in a.table[q]:
-            if int(t) not in mark:
-                mark.add(int(t))
-                seen.append(int(t))
-    return seen
-
-
 class Sampler:
     """Per-automaton tables for drawing event vectors of a given class."""
 
@@ -179,7 +168,7 @@ class Sampler:
         self.class_of = class_of
         self.minterms = [np.flatnonzero(class_of == c) for c in range(a.alphabet.size)]
         self.table = np.asarray(a.table)
-        self.reach = reachable(a)
+        self.reach = bfs_order(lower(a)).tolist()  # reachable states, BFS order
         self.loops = [np.flatnonzero(self.table[q] == q) for q in range(a.num_states)]
         # targets[q]: the successors of q; to[q][t]: the classes taking q to t
         self.targets = [sorted({int(t) for t in self.table[q]}) for q in range(a.num_states)]
@@ -284,7 +273,7 @@ def coverage(
     valid = (states[:, :-1] >= 0) & (states[:, 1:] >= 0)
     q = states[:, :-1][valid]
     c = a.classify(local[valid]) if len(q) else np.zeros(0, dtype=np.int64)
-    reach = reachable(a)
+    reach = bfs_order(lower(a)).tolist()
     table = np.asarray(a.table)
     class_pairs = {(int(x), int(y)) for x, y in zip(q, c, strict=True)}
     succ_pairs = {(int(x), int(table[x, y])) for x, y in class_pairs}

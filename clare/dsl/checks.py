@@ -7,13 +7,12 @@ off the lowered table ``a.table`` (thesis 4.1.1: one successor per state and eve
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
 from clare.automata import guards as g
 from clare.automata.automaton import MAX_READ_EVENTS, Automaton
 from clare.automata.paths import distance_to_accept
+from clare.automata.table import lower, reachable
 from clare.dsl import ast
 from clare.dsl.compiler import guards_of, to_guard, transition_guards
 from clare.dsl.diagnostics import Diagnostic, make
@@ -119,15 +118,7 @@ def _nested_unsat(guard: ast.Guard, space: _Space, state: str, warn) -> None:
 def _check_graph(task: ast.Task, a: Automaton, warn) -> None:
     table = a.table
     n = a.num_states
-    reach = np.zeros(n, dtype=bool)
-    reach[a.initial] = True
-    queue = deque([a.initial])
-    while queue:
-        q = queue.popleft()
-        for t in set(table[q].tolist()):
-            if not reach[t]:
-                reach[t] = True
-                queue.append(t)
+    reach = reachable(lower(a))
     decls = {d.name.name: d for d in task.states}
     for q in range(n):
         if not reach[q]:

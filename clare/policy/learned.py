@@ -58,9 +58,9 @@ class LearnedPolicy:
         return self.actor.cfg
 
     def task_index(self, automaton) -> int:
-        from clare.distill.checkpoint import automaton_hash
+        from clare.automata.canonical import content_hash
 
-        want = automaton_hash(automaton)
+        want = content_hash(automaton)
         for k, t in enumerate(self.meta.get("tasks", [])):
             if t.get("hash") == want:
                 return k

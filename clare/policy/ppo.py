@@ -99,9 +99,9 @@ class TrainResult:
 
 
 def _task_info(automata) -> list[dict]:
-    from clare.distill.checkpoint import automaton_hash
+    from clare.automata.canonical import content_hash
 
-    return [{"name": a.name, "hash": automaton_hash(a), "task": a.task,
+    return [{"name": a.name, "hash": content_hash(a), "task": a.task,
              "states": [s.name for s in a.states]} for a in automata]
 
 

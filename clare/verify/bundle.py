@@ -84,17 +84,17 @@ class BundleSUL:
 
 def automata(bundle: Any) -> list[Automaton]:
     """The family's automata from the manifest's IR, each checked against its recorded hash."""
+    from clare.automata.canonical import content_hash
     from clare.automata.io_json import from_dict
-    from clare.verify.certificate import automaton_hash
 
     out = []
     for info in bundle.automata:
         if info.get("ir") is None:
             raise VerificationError(f"the bundle stores no IR for {info['name']!r}")
         a = from_dict(info["ir"])
-        if automaton_hash(a) != info["hash"]:
+        if content_hash(a) != info["hash"]:
             raise VerificationError(f"automaton {info['name']!r}: its IR hashes to "
-                                    f"{automaton_hash(a)}, the manifest says {info['hash']}")
+                                    f"{content_hash(a)}, the manifest says {info['hash']}")
         out.append(a)
     return out
 

@@ -15,17 +15,11 @@ from pathlib import Path
 from typing import Any
 
 from clare.automata.automaton import Automaton
+from clare.automata.canonical import content_hash
 from clare.errors import SerializationError
 from clare.verify.counterexample import Counterexample, Verdict
 
 SCHEMA = "clare.certificate/1"
-
-
-def automaton_hash(a: Automaton) -> str:
-    """The IR content hash (``clare.automata.canonical.content_hash``, labels observed)."""
-    from clare.automata.canonical import content_hash
-
-    return content_hash(a, observe="labels")
 
 
 def model_hash(model_dir: str | Path) -> str:
@@ -56,7 +50,7 @@ def certificate(
         "schema": SCHEMA,
         "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "clare_version": __version__,
-        "automaton": {"name": spec.name, "hash": automaton_hash(spec),
+        "automaton": {"name": spec.name, "hash": content_hash(spec),
                       "states": [s.name for s in spec.states], "task": task or spec.task},
         "model": model,
         "encoder": encoder,

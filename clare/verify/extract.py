@@ -33,7 +33,9 @@ from typing import Any
 import numpy as np
 
 from clare.automata.automaton import Automaton, Edge, State
+from clare.automata.equivalence import product_search
 from clare.automata.guards import TRUE, AllOf, AnyOf, Guard, Has, NotHas
+from clare.automata.table import Table
 from clare.verify import settings
 from clare.verify.counterexample import Counterexample, Verdict
 from clare.verify.pair import Pair
@@ -53,21 +55,10 @@ class Extraction:
     def difference(self, spec: Automaton) -> list[frozenset[str]] | None:
         """A shortest word (over spec's class representatives) on which the extracted machine's
         outputs and the spec's states differ, or None: an exact check of the result."""
-        table, names = np.asarray(spec.table), [s.name for s in spec.states]
-        mine = self.automaton
-        reps = spec.alphabet.representatives
-        start = (mine.initial, spec.initial)
-        seen, queue = {start}, deque([(start, [])])
-        while queue:
-            (p, q), word = queue.popleft()
-            if self.outputs[p] != names[q]:
-                return word
-            for c, rep in enumerate(reps):
-                nxt = (mine.step(p, rep), int(table[q, c]))
-                if nxt not in seen:
-                    seen.add(nxt)
-                    queue.append((nxt, word + [rep]))
-        return None
+        mine, reps = self.automaton, spec.alphabet.representatives
+        delta = [[mine.step(p, rep) for rep in reps] for p in range(mine.num_states)]
+        word = _moore_difference(delta, mine.initial, list(self.outputs), spec, spec.initial)
+        return None if word is None else [reps[c] for c in word]
 
 
 def _aalpy_classes():
@@ -208,22 +199,24 @@ def walk_conformance(
 def product_difference(hypothesis: Any, pair: Pair, start: Start | None) -> list[int] | None:
     """A shortest class word on which an AALpy Moore machine and the spec output different labels
     (breadth-first over the reachable product), or None when they are equivalent."""
-    table = np.asarray(pair.spec.table)
-    names = [s.name for s in pair.spec.states]
-    q0 = (hypothesis.initial_state, pair.spec_state(start))
-    seen = {(id(q0[0]), q0[1])}
-    queue: deque = deque([(q0, [])])
-    while queue:
-        (hs, q), word = queue.popleft()
-        if hs.output != names[q]:
-            return word
-        for c in range(pair.num_classes):
-            nxt = (hs.transitions[c], int(table[q, c]))
-            key = (id(nxt[0]), nxt[1])
-            if key not in seen:
-                seen.add(key)
-                queue.append((nxt, word + [c]))
-    return None
+    states = hypothesis.states
+    index = {id(s): i for i, s in enumerate(states)}
+    delta = [[index[id(s.transitions[c])] for c in range(pair.num_classes)] for s in states]
+    return _moore_difference(delta, index[id(hypothesis.initial_state)],
+                             [s.output for s in states], pair.spec, pair.spec_state(start))
+
+
+def _moore_difference(delta: list[list[int]], initial: int, outputs: list[str], spec: Automaton,
+                      spec_start: int) -> list[int] | None:
+    """A shortest class word after which a Moore machine over the spec's classes (``delta``,
+    ``initial``, output names) and the spec (from ``spec_start``, outputs its state names)
+    output differently, or None: the product search of :mod:`clare.automata.equivalence`."""
+    ids: dict[str, int] = {}
+    mine = np.array([ids.setdefault(o, len(ids)) for o in outputs], dtype=np.int64)
+    theirs = np.array([ids.setdefault(s.name, len(ids)) for s in spec.states], dtype=np.int64)
+    ta = Table(np.array(delta, dtype=np.int64).reshape(len(outputs), -1), initial, mine)
+    tb = Table(np.asarray(spec.table), spec_start, theirs)
+    return product_search(ta, tb, lambda p, q: mine[p] != theirs[q])
 
 
 def extract(

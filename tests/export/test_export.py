@@ -36,8 +36,9 @@ def test_round_trip_decodes_what_the_torch_tracker_decodes(tiny_model, tiny_bund
 
 
 def test_manifest_names_the_model_its_automata_and_every_file_by_hash(tiny_model, tiny_bundle):
+    from clare.automata import canonical
     from clare.distill.tracker import Tracker
-    from clare.verify.certificate import automaton_hash, model_hash
+    from clare.verify.certificate import model_hash
 
     m = json.loads((tiny_bundle / "manifest.json").read_text())
     tracker = Tracker.load(tiny_model)
@@ -47,7 +48,7 @@ def test_manifest_names_the_model_its_automata_and_every_file_by_hash(tiny_model
     assert m["encoder"]["id"] == "hash-32"
     assert set(m["versions"]) >= {"clare", "torch", "onnx", "onnxruntime", "numpy"}
     for info, a in zip(m["automata"], tracker.automata(), strict=True):
-        assert info["hash"] == automaton_hash(a) and info["task"] == a.task
+        assert info["hash"] == canonical.content_hash(a) and info["task"] == a.task
         assert a.task in m["embeddings"]
         assert all(s.description in m["embeddings"] for s in a.states)
     sentences = list(m["embeddings"])
