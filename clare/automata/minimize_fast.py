@@ -295,8 +295,14 @@ class _Partition:
     @classmethod
     def from_labels(cls, labels: np.ndarray) -> _Partition:
         """One block per label (numbered in label order), all but one largest queued."""
-        values, block_of = np.unique(labels, return_inverse=True)
-        nb = values.size
+        labels = labels - labels.min()
+        if labels.max() < 2 * labels.size:  # small labels (the usual case): rank by counting
+            present = np.bincount(labels) > 0
+            block_of = (np.cumsum(present) - 1)[labels]
+            nb = int(present.sum())
+        else:
+            values, block_of = np.unique(labels, return_inverse=True)
+            nb = values.size
         sizes = np.bincount(block_of, minlength=nb)
         queue = (np.delete(np.arange(nb), int(np.argmax(sizes))) if nb > 1
                  else np.zeros(0, np.int64))
@@ -507,8 +513,15 @@ def _refine_sequential(
                 p, a = divmod(e, k)
                 sig[p] = sig.get(p, 0) | (1 << a)
         touched: dict[int, dict[int, list[int]]] = {}  # block -> mask -> states
+        block_of = s.block_of
         for p, mask in sig.items():
-            touched.setdefault(s.block_of[p], {}).setdefault(mask, []).append(p)
+            groups = touched.get(block_of[p])
+            if groups is None:
+                touched[block_of[p]] = {mask: [p]}
+            elif mask in groups:
+                groups[mask].append(p)
+            else:
+                groups[mask] = [p]
         for b, groups in touched.items():
             pending += _split_sequential(s, b, groups, queue, queued)
     return (
@@ -539,13 +552,17 @@ def _split_sequential(s: _Lists, b: int, groups: dict[int, list[int]], queue: de
     """Split block ``b`` into its unmarked rest and ``groups`` (marked states by mask); a split
     block that is still queued has all its pieces queued, any other all but one largest
     (Hopcroft's rule). Returns the change in the transitions entering queued blocks."""
-    marked = [p for g in groups.values() for p in g]
-    rest = s.end[b] - s.first[b] - len(marked)
-    if rest == 0 and len(groups) == 1:
-        return 0
+    first, end, blk_in, indeg = s.first, s.end, s.blk_in, s.indeg
+    if len(groups) == 1:
+        (marked,) = groups.values()
+        if len(marked) == end[b] - first[b]:
+            return 0  # b lies inside the splitter's preimage on one mask: not cut
+    else:
+        marked = [p for g in groups.values() for p in g]
+    rest = end[b] - first[b] - len(marked)
     # Move the marked states to the tail of b, grouped (each swap places one for good).
     elems, loc = s.elems, s.loc
-    thr = s.end[b] - len(marked)
+    thr = end[b] - len(marked)
     t = thr
     for p in marked:
         x = elems[t]
@@ -558,38 +575,44 @@ def _split_sequential(s: _Lists, b: int, groups: dict[int, list[int]], queue: de
     change = 0
     was_queued = queued[b]
     if was_queued:
-        change -= s.blk_in[b]
+        change -= blk_in[b]
     pieces = [b] if rest else []
     sizes = [rest] if rest else []
     pos = thr
-    s.end[b] = thr
+    end[b] = thr
     for g in groups.values():
-        g_in = sum(s.indeg[p] for p in g)
+        g_in = 0
+        for p in g:
+            g_in += indeg[p]
         if not pieces:  # no unmarked rest: the first group keeps b's id (and its share of
             nid = b  # blk_in[b], which the other groups' shares leave below)
         else:
-            nid = len(s.first)
-            s.first.append(0)
-            s.end.append(0)
+            nid = len(first)
+            first.append(0)
+            end.append(0)
             queued.append(False)
-            s.blk_in.append(g_in)
-            s.blk_in[b] -= g_in
+            blk_in.append(g_in)
+            blk_in[b] -= g_in
             for p in g:
                 s.block_of[p] = nid
-        s.first[nid] = pos
+        first[nid] = pos
         pos += len(g)
-        s.end[nid] = pos
+        end[nid] = pos
         pieces.append(nid)
         sizes.append(len(g))
-    largest = -1 if was_queued else sizes.index(max(sizes))
-    for i, nid in enumerate(pieces):
-        if was_queued:
-            change += s.blk_in[nid]
-        if i != largest and not (was_queued and nid == b):
-            queued[nid] = True
-            queue.append(nid)
-            if not was_queued:
-                change += s.blk_in[nid]
+    if was_queued:  # every piece stays queued (b already is)
+        for nid in pieces:
+            change += blk_in[nid]
+            if nid != b:
+                queued[nid] = True
+                queue.append(nid)
+    else:  # all pieces but one largest
+        largest = sizes.index(max(sizes))
+        for i, nid in enumerate(pieces):
+            if i != largest:
+                queued[nid] = True
+                queue.append(nid)
+                change += blk_in[nid]
     return change
 
 
