@@ -572,10 +572,8 @@ def _split_sequential(s: _Lists, b: int, groups: dict[int, list[int]], queue: de
         elems[t] = p
         loc[p] = t
         t += 1
-    change = 0
     was_queued = queued[b]
-    if was_queued:
-        change -= blk_in[b]
+    change = -blk_in[b] if was_queued else 0
     pieces = [b] if rest else []
     sizes = [rest] if rest else []
     pos = thr
@@ -600,13 +598,22 @@ def _split_sequential(s: _Lists, b: int, groups: dict[int, list[int]], queue: de
         end[nid] = pos
         pieces.append(nid)
         sizes.append(len(g))
-    if was_queued:  # every piece stays queued (b already is)
+    return change + _queue_pieces(blk_in, b, pieces, sizes, was_queued, queue, queued)
+
+
+def _queue_pieces(blk_in: list[int], b: int, pieces: list[int], sizes: list[int],
+                  was_queued: bool, queue: deque, queued: list[bool]) -> int:
+    """Hopcroft's rule for the pieces of a split block ``b``: all of them queued if ``b`` was
+    (it still is), else all but one largest. Returns the transitions entering the pieces that
+    are queued now."""
+    change = 0
+    if was_queued:
         for nid in pieces:
             change += blk_in[nid]
             if nid != b:
                 queued[nid] = True
                 queue.append(nid)
-    else:  # all pieces but one largest
+    else:
         largest = sizes.index(max(sizes))
         for i, nid in enumerate(pieces):
             if i != largest:
