@@ -201,3 +201,136 @@ def test_search_modes_agree_on_random_tables_with_narrow_and_wide_levels():
         word = words[NARROW_MODES[0]]
         if word is not None:
             assert t.outputs[t.run(word)[-1]] != o.outputs[o.run(word)[-1]]
+
+
+def _reads(events: tuple[str, ...]) -> Automaton:
+    """Two states; the initial one moves to the accepting one when every event is true."""
+    return Automaton(events, (State("wait", "Wait."), State("done", "Done.", accepting=True)),
+                     0, ((Edge(g.AllOf(tuple(g.Has(e) for e in events)), 1),
+                          Edge(g.Not(g.AllOf(tuple(g.Has(e) for e in events))), 0)),
+                         (Edge(g.TRUE, 1),)))
+
+
+def test_too_many_joint_events_is_a_limit_error_naming_the_count():
+    import pytest
+
+    from clare.automata.equivalence import MAX_JOINT_EVENTS
+    from clare.errors import LimitExceeded
+
+    a = _reads(tuple(f"a{i}" for i in range(12)))
+    b = _reads(tuple(f"b{i}" for i in range(11)))  # 23 distinct events together
+    with pytest.raises(LimitExceeded, match=f"read 23 distinct events.*at most {MAX_JOINT_EVENTS}"):
+        find_counterexample(a, b)
+    c = _reads(tuple(f"b{i}" for i in range(10)))  # 22 together: at the limit, allowed
+    assert find_counterexample(a, c) is not None
+
+
+def test_joint_symbols_are_ordered_by_smallest_minterm_and_name_their_true_events():
+    from clare.automata.equivalence import joint_symbols
+
+    a, b = _reads(("x",)), _reads(("y",))
+    ca, cb, steps = joint_symbols(a, b)
+    # Union sorted by name (x, y): minterms 0, 1 (x), 2 (y), 3 (x and y) are all distinct.
+    assert steps == [frozenset(), frozenset({"x"}), frozenset({"y"}), frozenset({"x", "y"})]
+    # Each joint symbol's classes are the classes of its step in a and in b.
+    assert ca.tolist() == [a.classify(a.vectors([s & {"x"}]))[0] for s in steps]
+    assert cb.tolist() == [b.classify(b.vectors([s & {"y"}]))[0] for s in steps]
+    # The same automaton twice: one joint symbol per class.
+    ca, cb, steps = joint_symbols(a, a)
+    assert ca.tolist() == cb.tolist() and len(steps) == a.alphabet.size
+
+
+@settings(max_examples=60, deadline=None)
+@given(SMALL, st.one_of(SMALL, SMALL_C), OBSERVE)
+def test_equivalent_and_included_say_whether_there_is_no_counterexample(a, b, observe):
+    from clare.automata.equivalence import equivalent, included
+
+    assert equivalent(a, b, observe) == (find_counterexample(a, b, observe) is None)
+    assert included(a, b, observe) == (find_inclusion_counterexample(a, b, observe) is None)
+    assert equivalent(a, a, observe) and included(a, a, observe)
+
+
+def test_inclusion_under_labels_also_compares_descriptions(flag_return):
+    from clare.automata.equivalence import equivalent, included
+
+    a = flag_return
+    # Same language, another description in the initial state: included under acceptance, not
+    # under labels (the empty word already differs).
+    states = (State("explore", "Look around."),) + a.states[1:]
+    b = Automaton(a.events, states, a.initial, a.edges)
+    assert find_inclusion_counterexample(a, b) is None
+    assert find_inclusion_counterexample(a, b, "labels") == []
+    assert not included(a, b, "labels") and included(a, b)
+    # b accepts everything a does and more (the base is reached without the flag): a is
+    # included in b, not b in a; labels compare descriptions too, so both differ there.
+    edges = list(a.edges)
+    edges[0] = (Edge(g.Has("found_flag"), 1), Edge(g.AllOf((g.NotHas("found_flag"),
+                                                              g.Has("on_base"))), 2),
+                Edge(g.AllOf((g.NotHas("found_flag"), g.NotHas("on_base"))), 0))
+    c = Automaton(a.events, a.states, a.initial, tuple(edges))
+    assert included(a, c) and not included(c, a)
+    assert find_inclusion_counterexample(c, a) == [frozenset({"on_base"})]
+    assert find_inclusion_counterexample(a, c, "labels") == [frozenset({"on_base"})]
+    assert not equivalent(a, c, "acceptance")
+
+
+def test_tables_over_different_symbols_are_rejected():
+    import pytest
+
+    t2 = Table(np.zeros((2, 2), dtype=np.int64), 0, np.zeros(2, dtype=np.int64))
+    t3 = Table(np.zeros((2, 3), dtype=np.int64), 0, np.zeros(2, dtype=np.int64))
+    with pytest.raises(ValueError, match="same symbols"):
+        product_search(t2, t3, lambda p, q: p != q)
+    with pytest.raises(ValueError, match="same symbols"):
+        find_counterexample_tables(t2, t3)
+
+
+def test_product_search_gives_up_exactly_past_its_level_cap():
+    import pytest
+
+    from clare.automata.equivalence import _GaveUp
+
+    t = _chain(40, 2)
+    for mode in NARROW_MODES:
+        for depth in (1, 5, 6, 39):
+            flipped = t.outputs.copy()
+            flipped[depth] ^= 1
+            o = Table(t.delta, t.initial, flipped)
+
+            def differ(p, q, o=o):
+                return t.outputs[p] != o.outputs[q]
+
+            if depth <= 5:
+                word = _with_narrow(*mode, lambda o=o, d=differ: product_search(t, o, d, 5))
+                assert word == [0] * depth, (mode, depth)
+            else:
+                with pytest.raises(_GaveUp):
+                    _with_narrow(*mode, lambda o=o, d=differ: product_search(t, o, d, 5))
+            assert _with_narrow(*mode, lambda o=o, d=differ: product_search(t, o, d)) == (
+                [0] * depth)
+
+
+def test_hash_set_of_visited_pairs_agrees_with_the_bitmap_on_wide_levels(monkeypatch):
+    # Levels of thousands of pairs: the hash set merges its recent additions into the sorted
+    # array on the way; the words must be the ones the bitmap gives.
+    import clare.automata.equivalence as eq
+
+    rng = np.random.default_rng(9)
+    n, k = 3000, 4
+    t = Table(rng.integers(0, n, (n, k)), 0, rng.integers(0, 2, n))
+    others = []
+    for _ in range(3):
+        delta = t.delta.copy()
+        delta[rng.integers(0, n, 5), rng.integers(0, k, 5)] = rng.integers(0, n, 5)
+        others.append(Table(delta, 0, t.outputs))
+    others.append(Table(t.delta, 0, 1 - t.outputs))
+    words = {}
+    for bitmap in (eq.BITMAP_PAIRS, 0):
+        monkeypatch.setattr(eq, "BITMAP_PAIRS", bitmap)
+        words[bitmap] = [product_search(t, o, lambda p, q, o=o: t.outputs[p] != o.outputs[q])
+                         for o in others]
+    assert words[0] == words[eq.BITMAP_PAIRS]
+    assert words[0][-1] == []
+    for o, w in zip(others, words[0], strict=True):
+        if w is not None:
+            assert t.outputs[t.run(w)[-1]] != o.outputs[o.run(w)[-1]]
