@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import random
 import shutil
 import subprocess
 import sys
@@ -70,8 +71,31 @@ def _mutmut(work: Path, *args: str, timeout: float | None = None) -> str:
     return out.stdout + out.stderr
 
 
+#: mutmut's exit codes (mutmut.stats.status_by_exit_code) that count as killed
+KILLED_CODES = {1, 3, 24, -24, 36, 152, 255}
+#: a name that matches no mutant: ``mutmut run`` with it only generates the mutants
+_NO_MUTANT = "__clare_no_such_mutant__"
+
+
+def _sampled(work: Path, module: str, children: int, timeout: float, sample: int,
+             seed: int) -> tuple[dict, list[str]]:
+    """Run ``sample`` mutants of ``module`` drawn uniformly (``random.Random(seed)``) from all
+    of them; returns mutmut-like stats over the sample and the names not killed."""
+    _mutmut(work, "run", "--max-children", str(children), _NO_MUTANT, timeout=timeout)
+    meta_path = work / "mutants" / (module + ".meta")
+    names = sorted(json.loads(meta_path.read_text())["exit_code_by_key"])
+    chosen = sorted(random.Random(seed).sample(names, min(sample, len(names))))
+    _mutmut(work, "run", "--max-children", str(children), *chosen, timeout=timeout)
+    codes = json.loads(meta_path.read_text())["exit_code_by_key"]
+    killed = [n for n in chosen if codes.get(n) in KILLED_CODES]
+    stats = {"killed": len(killed), "timeout": 0, "total": len(chosen), "population": len(names),
+             "survived": sum(codes.get(n) == 0 for n in chosen),
+             "not_checked": sum(codes.get(n) is None for n in chosen)}
+    return stats, [n for n in chosen if n not in set(killed)]
+
+
 def run_module(module: str, tests: list[str], children: int, timeout: float,
-               out_dir: Path) -> dict:
+               out_dir: Path, sample: int = 0, seed: int = 0) -> dict:
     with tempfile.TemporaryDirectory(prefix="clare-mutmut-") as tmp:
         work = Path(tmp)
         ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
@@ -80,12 +104,16 @@ def run_module(module: str, tests: list[str], children: int, timeout: float,
         text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
         (work / "pyproject.toml").write_text(text + _section(module, tests), encoding="utf-8")
         t0 = time.perf_counter()
-        _mutmut(work, "run", "--max-children", str(children), timeout=timeout)
-        seconds = time.perf_counter() - t0
-        _mutmut(work, "export-cicd-stats")
-        stats = json.loads((work / "mutants" / "mutmut-cicd-stats.json").read_text())
-        names = [line.split(":")[0].strip()
-                 for line in _mutmut(work, "results").splitlines() if ":" in line]
+        if sample:
+            stats, names = _sampled(work, module, children, timeout, sample, seed)
+            seconds = time.perf_counter() - t0
+        else:
+            _mutmut(work, "run", "--max-children", str(children), timeout=timeout)
+            seconds = time.perf_counter() - t0
+            _mutmut(work, "export-cicd-stats")
+            stats = json.loads((work / "mutants" / "mutmut-cicd-stats.json").read_text())
+            names = [line.split(":")[0].strip()
+                     for line in _mutmut(work, "results").splitlines() if ":" in line]
         diffs = [f"== {n}\n{_mutmut(work, 'show', n)}" for n in names]
     killed = stats["killed"] + stats["timeout"]
     total = stats["total"]
@@ -94,6 +122,8 @@ def run_module(module: str, tests: list[str], children: int, timeout: float,
               "not_killed": {k: stats[k] for k in ("survived", "no_tests", "suspicious",
                                                     "skipped", "segfault") if stats.get(k)},
               "survivors": names, "seconds": round(seconds, 1)}
+    if sample:
+        result["sample"] = {"size": total, "of": stats["population"], "seed": seed}
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / (module.replace("/", ".") + ".txt")).write_text("\n".join(diffs) + "\n",
                                                                  encoding="utf-8")
@@ -107,6 +137,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--children", type=int, default=2, help="parallel mutmut workers")
     ap.add_argument("--timeout", type=float, default=1800, help="seconds per module at most")
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "mutation")
+    ap.add_argument("--sample", type=int, default=0, metavar="N",
+                    help="run only N mutants per module, drawn uniformly (0: all); for modules "
+                         "too large to mutate in full on a shared machine")
+    ap.add_argument("--seed", type=int, default=0, help="the sample's random seed")
     args = ap.parse_args(argv)
     if args.list:
         for module, tests in TARGETS.items():
@@ -117,7 +151,8 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"no tests configured for {unknown}; targets: {sorted(TARGETS)}")
     path = args.out / "scores.json"
     for module in args.modules or list(TARGETS):
-        r = run_module(module, TARGETS[module], args.children, args.timeout, args.out)
+        r = run_module(module, TARGETS[module], args.children, args.timeout, args.out,
+                       args.sample, args.seed)
         print(f"{module}: {r['killed']}/{r['total']} killed ({100 * (r['score'] or 0):.1f}%), "
               f"{len(r['survivors'])} not killed, {r['seconds']:.0f} s", flush=True)
         scores = json.loads(path.read_text()) if path.exists() else {}
