@@ -211,6 +211,8 @@ LANDMARK_MODES = (
     {"landmark_min_states": 0, "small_round": 10**9, "sequential_budget": 5},
     {"landmark_min_states": 0, "deep_rounds": 1, "landmark_depth": 0.5},  # never deep enough
     {"landmark_passes": 0},
+    {"landmark_min_states": 0, "deep_rounds": 0, "landmark_candidates": 1},  # sampled choice
+    {"max_handovers": 0, "late_round_divisor": 1, "small_round": 10**9, "sequential_budget": 50},
 )
 
 
@@ -359,3 +361,157 @@ def test_minimize_uses_plain_hopcroft_up_to_the_threshold_and_the_fast_engine_ab
         got = mod.partition(t).tolist()
         assert calls == [engine], (n, k)
         assert got == plain_engine(t).tolist() == fast_engine(t).tolist()
+
+
+# -- the fast engine's parts and its documented strategy (tests/automata: mutation testing) ---
+
+
+def test_argsort_stable_equals_numpy_stable_argsort_in_every_key_range():
+    from clare.automata.minimize_fast import _argsort_stable
+
+    rng = np.random.default_rng(8)
+    for top in (1, 1 << 16, (1 << 16) + 1, 1 << 20, 1 << 32, (1 << 32) + 5, 1 << 40):
+        keys = rng.integers(0, top, 5000)
+        keys[:3] = [0, top - 1, top - 1]  # the range's ends, and a tie
+        assert _argsort_stable(keys).tolist() == np.argsort(keys, kind="stable").tolist(), top
+    assert _argsort_stable(np.zeros(0, dtype=np.int64)).tolist() == []
+
+
+def test_ranges_concatenates_aranges():
+    from clare.automata.minimize_fast import _ranges
+
+    got = _ranges(np.array([5, 0, 9]), np.array([2, 0, 3]))
+    assert got.tolist() == [5, 6, 9, 10, 11]
+    assert _ranges(np.array([3]), np.array([0])).tolist() == []
+
+
+@settings(max_examples=60, deadline=None)
+@given(tables(), st.integers(-(10**12), 10**12), st.integers(1, 10**6))
+def test_fast_engine_compares_outputs_by_value_whatever_their_range(t, shift, scale):
+    # Outputs far apart (not 0..m-1) take the sorting branch of the initial partition.
+    far = Table(t.delta, t.initial, t.outputs * scale + shift)
+    assert fast_partition(far).tolist() == hopcroft.partition(t).tolist()
+    assert fast_partition(far, Tuning(**LANDMARK_MODES[0])).tolist() == (
+        hopcroft.partition(t).tolist())
+
+
+def _spy(monkeypatch, name: str) -> list:
+    """Count the calls of minimize_fast's ``name`` (the function still runs)."""
+    import clare.automata.minimize_fast as mod
+
+    calls: list = []
+    real = getattr(mod, name)
+
+    def wrapper(*args, **kwargs):
+        calls.append(args)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(mod, name, wrapper)
+    return calls
+
+
+def test_a_long_chain_is_separated_by_one_landmark_pass(monkeypatch):
+    # The documented fast path for a combination lock: one pass, every state alone, no round
+    # in plain Python and no further Hopcroft round.
+    passes = _spy(monkeypatch, "_landmark_labels")
+    plain = _spy(monkeypatch, "_refine_sequential")
+    rounds = _spy(monkeypatch, "_split_round")
+    t = _lock(5000, 4)
+    assert fast_partition(t).tolist() == list(range(5000))
+    assert (len(passes), len(plain), len(rounds)) == (1, 0, 0)
+
+
+def test_no_landmark_pass_below_the_size_threshold_or_when_switched_off(monkeypatch):
+    passes = _spy(monkeypatch, "_landmark_labels")
+    plain = _spy(monkeypatch, "_refine_sequential")
+    small = _lock(Tuning().landmark_min_states - 1, 2)
+    assert fast_partition(small).max() == small.num_states - 1
+    assert passes == [] and len(plain) >= 1  # a chain's small rounds go to the plain loop
+    big = _lock(5000, 2)
+    fast_partition(big, Tuning(landmark_passes=0))
+    fast_partition(big, Tuning(landmarks=0))
+    assert passes == []
+
+
+def test_shallow_random_tables_never_pause_for_a_landmark_pass(monkeypatch):
+    passes = _spy(monkeypatch, "_landmark_labels")
+    rng = np.random.default_rng(1)
+    n = 6000
+    t = Table(rng.integers(0, n, (n, 4)), 0, rng.integers(0, 2, n))
+    assert _same_partition(fast_partition(t), _moore_numpy(t))
+    assert passes == []
+
+
+def test_a_large_torus_is_reached_from_everywhere_quickly_so_its_pass_is_dropped(monkeypatch):
+    # landmark_depth: the first landmark is within n / 500 steps of every state of a 72 x 72
+    # torus (at most 72 steps, n / 500 = 10.4: not within, a pass is taken); with depth 50
+    # (n / 50 = 104 > 72) the pass is dropped after its first BFS.
+    import clare.automata.minimize_fast as mod
+
+    t = _torus(72, 4)
+    labels = []
+    real = mod._landmark_labels
+    monkeypatch.setattr(mod, "_landmark_labels", lambda *a: labels.append(real(*a)) or labels[-1])
+    expected = hopcroft.partition(t).tolist()
+    assert fast_partition(t).tolist() == expected
+    assert labels and labels[0] is not None
+    labels.clear()
+    assert fast_partition(t, Tuning(landmark_depth=50)).tolist() == expected
+    assert labels == [None]
+
+
+def test_the_plain_loop_hands_back_to_vectorised_rounds_past_its_budget(monkeypatch):
+    plain = _spy(monkeypatch, "_refine_sequential")
+    rounds = _spy(monkeypatch, "_split_round")
+    t = _doubled(_torus(20, 4))
+    expected = hopcroft.partition(t).tolist()
+    assert fast_partition(t, Tuning(small_round=10**9, sequential_budget=0)).tolist() == expected
+    no_budget = len(plain)
+    plain.clear()
+    assert fast_partition(t, Tuning(small_round=10**9)).tolist() == expected
+    # With no budget every small round goes back and forth; with the default, fewer trips.
+    assert no_budget > len(plain) >= 1
+    rounds.clear()
+    assert fast_partition(t, Tuning(small_round=0)).tolist() == expected
+    assert len(rounds) >= 1  # small_round 0: vectorised rounds only
+    plain.clear()
+    fast_partition(t, Tuning(small_round=0))
+    assert plain == []
+
+
+def test_dense_and_sparse_rounds_compute_the_same_signatures():
+    from clare.automata.minimize_fast import (
+        _Inverse,
+        _Partition,
+        _signatures_dense,
+        _signatures_sparse,
+    )
+
+    rng = np.random.default_rng(2)
+    for n, k in ((50, 3), (400, 5)):
+        t = Table(rng.integers(0, n, (n, k)), 0, rng.integers(0, 3, n))
+        part = _Partition.from_labels(t.outputs)
+        members = part.queued_members()
+        p1, s1 = _signatures_dense(part, members, t.delta)
+        p2, s2 = _signatures_sparse(part, members, _Inverse(t))
+        assert p1.tolist() == p2.tolist() and s1.tolist() == s2.tolist()
+        # Brute force: state p's signature on c is the queued block delta(p, c) is in, or -1.
+        queued = set(part.queue.tolist())
+        want = {p: [int(part.block_of[d]) if part.block_of[d] in queued else -1
+                    for d in t.delta[p]] for p in range(n)}
+        assert {int(p): s.tolist() for p, s in zip(p1, s1, strict=True)} == {
+            p: w for p, w in want.items() if max(w) >= 0}
+
+
+def test_initial_partition_queues_all_label_blocks_but_one_largest():
+    from clare.automata.minimize_fast import _Partition
+
+    part = _Partition.from_labels(np.array([7, 3, 7, 9, 7, 3]))
+    assert part.block_of.tolist() == [1, 0, 1, 2, 1, 0]  # numbered in label order
+    assert part.nb == 3 and sorted(part.queue.tolist()) == [0, 2]
+    for b in range(part.nb):  # every block is its range of elems
+        members = part.elems[part.first[b]:part.end[b]].tolist()
+        assert sorted(members) == np.flatnonzero(part.block_of == b).tolist()
+    assert (part.loc[part.elems] == np.arange(6)).all()
+    single = _Partition.from_labels(np.array([4, 4, 4]))
+    assert single.nb == 1 and single.queue.tolist() == []
