@@ -4,7 +4,9 @@
   :class:`Edge`), lowered to alphabet classes and an explicit table.
 - :mod:`~clare.automata.guards`: the guard AST.
 - :mod:`~clare.automata.table`: the explicit table form (:class:`Table`) for algorithms.
-- :mod:`~clare.automata.minimize`: Hopcroft's minimisation under an observation.
+- :mod:`~clare.automata.minimize`: minimisation under an observation, by
+  :mod:`~clare.automata.hopcroft` (plain Hopcroft, the reference) on small tables and
+  :mod:`~clare.automata.minimize_fast` (the same partition vectorised) on large ones.
 - :mod:`~clare.automata.canonical`: canonical form and content hash.
 - :mod:`~clare.automata.equivalence`: equivalence / inclusion with shortest counterexamples.
 - :mod:`~clare.automata.family`: a family of automata over shared events and states.
