@@ -35,23 +35,18 @@ def partition(t: Table) -> np.ndarray:
         for c in range(k):
             pre[c][delta[p][c]].append(p)
 
-    # The initial partition: one block per output.
-    by_output: dict[int, set[int]] = {}
-    for q, out in enumerate(t.outputs.tolist()):
-        by_output.setdefault(out, set()).add(q)
-    blocks = list(by_output.values())
-    block_of = [0] * n
-    for b, members in enumerate(blocks):
-        for q in members:
-            block_of[q] = b
+    # The initial partition: one block per output, numbered by first appearance.
+    number: dict[int, int] = {}
+    block_of = [number.setdefault(out, len(number)) for out in t.outputs.tolist()]
+    blocks: list[set[int]] = [set() for _ in number]
+    for q, b in enumerate(block_of):
+        blocks[b].add(q)
     largest = max(range(len(blocks)), key=lambda b: len(blocks[b]))
+    # The work list of splitters; a pair is never in it twice (new blocks get new ids).
     work = [(b, c) for b in range(len(blocks)) if b != largest for c in range(k)]
-    queued = set(work)
 
     while work:
-        splitter = work.pop()
-        queued.discard(splitter)
-        s, c = splitter
+        s, c = work.pop()
         # X: the states that enter S on c, grouped by the block they are in.
         touched: dict[int, set[int]] = {}
         for q in blocks[s]:
@@ -67,9 +62,7 @@ def partition(t: Table) -> np.ndarray:
             blocks.append(small)
             for q in small:
                 block_of[q] = new
-            for a in range(k):  # the smaller half, with every symbol (see module docstring)
-                queued.add((new, a))
-                work.append((new, a))
+            work.extend((new, a) for a in range(k))  # the smaller half, every symbol
 
     # Number the blocks by smallest member.
     rank = {b: i for i, b in enumerate(sorted(range(len(blocks)), key=lambda b: min(blocks[b])))}

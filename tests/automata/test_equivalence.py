@@ -334,3 +334,23 @@ def test_hash_set_of_visited_pairs_agrees_with_the_bitmap_on_wide_levels(monkeyp
     for o, w in zip(others, words[0], strict=True):
         if w is not None:
             assert t.outputs[t.run(w)[-1]] != o.outputs[o.run(w)[-1]]
+
+
+def test_hash_set_merges_earlier_levels_before_a_wide_one(monkeypatch):
+    # 17 symbols: levels of 1, 17 and 289 pairs stay in the set of recent additions, then a
+    # level of 289 * 17 > 4096 candidate pairs merges them into the sorted array first.
+    import clare.automata.equivalence as eq
+
+    rng = np.random.default_rng(12)
+    n, k = 2000, 17
+    t = Table(rng.integers(0, n, (n, k)), 0, rng.integers(0, 2, n))
+    delta = t.delta.copy()
+    delta[rng.integers(0, n, 3), rng.integers(0, k, 3)] = rng.integers(0, n, 3)
+    others = [Table(delta, 0, t.outputs), Table(t.delta, 0, t.outputs)]
+    words = {}
+    for bitmap in (eq.BITMAP_PAIRS, 0):
+        monkeypatch.setattr(eq, "BITMAP_PAIRS", bitmap)
+        words[bitmap] = [product_search(t, o, lambda p, q, o=o: t.outputs[p] != o.outputs[q])
+                         for o in others]
+    assert words[0] == words[eq.BITMAP_PAIRS]
+    assert words[0][1] is None  # the same table: no word, every pair visited once
