@@ -325,12 +325,13 @@ def test_hash_set_of_visited_pairs_agrees_with_the_bitmap_on_wide_levels(monkeyp
         others.append(Table(delta, 0, t.outputs))
     others.append(Table(t.delta, 0, 1 - t.outputs))
     words = {}
-    for bitmap in (eq.BITMAP_PAIRS, 0):
+    bitmap_size = eq.BITMAP_PAIRS
+    for bitmap in (bitmap_size, 0):
         monkeypatch.setattr(eq, "BITMAP_PAIRS", bitmap)
         words[bitmap] = [product_search(t, o, lambda p, q, o=o: t.outputs[p] != o.outputs[q])
                          for o in others]
-    assert words[0] == words[eq.BITMAP_PAIRS]
-    assert words[0][-1] == []
+    assert words[0] == words[bitmap_size]
+    assert words[0][-1] == [] and None not in words[0]
     for o, w in zip(others, words[0], strict=True):
         if w is not None:
             assert t.outputs[t.run(w)[-1]] != o.outputs[o.run(w)[-1]]
@@ -348,9 +349,10 @@ def test_hash_set_merges_earlier_levels_before_a_wide_one(monkeypatch):
     delta[rng.integers(0, n, 3), rng.integers(0, k, 3)] = rng.integers(0, n, 3)
     others = [Table(delta, 0, t.outputs), Table(t.delta, 0, t.outputs)]
     words = {}
-    for bitmap in (eq.BITMAP_PAIRS, 0):
+    bitmap_size = eq.BITMAP_PAIRS
+    for bitmap in (bitmap_size, 0):
         monkeypatch.setattr(eq, "BITMAP_PAIRS", bitmap)
         words[bitmap] = [product_search(t, o, lambda p, q, o=o: t.outputs[p] != o.outputs[q])
                          for o in others]
-    assert words[0] == words[eq.BITMAP_PAIRS]
+    assert words[0] == words[bitmap_size]
     assert words[0][1] is None  # the same table: no word, every pair visited once
