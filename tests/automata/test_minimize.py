@@ -515,3 +515,32 @@ def test_initial_partition_queues_all_label_blocks_but_one_largest():
     assert (part.loc[part.elems] == np.arange(6)).all()
     single = _Partition.from_labels(np.array([4, 4, 4]))
     assert single.nb == 1 and single.queue.tolist() == []
+
+
+def test_one_allowed_landmark_pass_is_taken(monkeypatch):
+    passes = _spy(monkeypatch, "_landmark_labels")
+    assert fast_partition(_lock(5000, 2), Tuning(landmark_passes=1)).max() == 4999
+    assert len(passes) == 1
+
+
+def test_a_landmark_pass_remembers_each_states_distance_to_the_landmarks():
+    # marks.far after a pass: per state, the least distance to a landmark block so far (the
+    # next landmark is chosen farthest by it). On a torus whose only accepting state is 0, the
+    # first pass has one landmark, {0}: far is the distance to state 0.
+    from clare.automata.minimize_fast import (
+        _distances_to,
+        _Inverse,
+        _landmark_labels,
+        _Landmarks,
+        _Partition,
+    )
+
+    t = _torus(30, 4)
+    inverse, marks = _Inverse(t), _Landmarks(t.num_states)
+    part = _Partition.from_labels(t.outputs)
+    labels = _landmark_labels(inverse, part.block_of, part.queue, Tuning(landmark_depth=10**9),
+                              marks)
+    d0 = _distances_to(inverse, np.array([0]))
+    assert marks.used == {0} and marks.depth == int(d0.max()) == 30
+    assert marks.far.tolist() == d0.tolist()
+    assert _same_partition(labels, d0)  # the partition {0} | rest, split by distance
