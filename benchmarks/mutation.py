@@ -71,6 +71,16 @@ def _mutmut(work: Path, *args: str, timeout: float | None = None) -> str:
     return out.stdout + out.stderr
 
 
+def _mutmut_until(work: Path, *args: str, timeout: float | None = None) -> bool:
+    """``_mutmut`` that stops at ``timeout`` and keeps what was measured (mutmut writes each
+    result as it comes); False when it timed out."""
+    try:
+        _mutmut(work, *args, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return False
+    return True
+
+
 #: mutmut's exit codes (mutmut.stats.status_by_exit_code) that count as killed
 KILLED_CODES = {1, 3, 24, -24, 36, 152, 255}
 #: a name that matches no mutant: ``mutmut run`` with it only generates the mutants
@@ -85,12 +95,14 @@ def _sampled(work: Path, module: str, children: int, timeout: float, sample: int
     meta_path = work / "mutants" / (module + ".meta")
     names = sorted(json.loads(meta_path.read_text())["exit_code_by_key"])
     chosen = sorted(random.Random(seed).sample(names, min(sample, len(names))))
-    _mutmut(work, "run", "--max-children", str(children), *chosen, timeout=timeout)
+    finished = _mutmut_until(work, "run", "--max-children", str(children), *chosen,
+                             timeout=timeout)
     codes = json.loads(meta_path.read_text())["exit_code_by_key"]
     killed = [n for n in chosen if codes.get(n) in KILLED_CODES]
+    chosen = [n for n in chosen if codes.get(n) is not None]  # a time-out leaves some unrun
     stats = {"killed": len(killed), "timeout": 0, "total": len(chosen), "population": len(names),
              "survived": sum(codes.get(n) == 0 for n in chosen),
-             "not_checked": sum(codes.get(n) is None for n in chosen)}
+             "not_checked": sum(codes.get(n) is None for n in chosen), "finished": finished}
     return stats, [n for n in chosen if n not in set(killed)]
 
 
@@ -123,7 +135,8 @@ def run_module(module: str, tests: list[str], children: int, timeout: float,
                                                     "skipped", "segfault") if stats.get(k)},
               "survivors": names, "seconds": round(seconds, 1)}
     if sample:
-        result["sample"] = {"size": total, "of": stats["population"], "seed": seed}
+        result["sample"] = {"size": total, "of": stats["population"], "seed": seed,
+                            "not_run": stats["not_checked"], "finished": stats["finished"]}
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / (module.replace("/", ".") + ".txt")).write_text("\n".join(diffs) + "\n",
                                                                  encoding="utf-8")
