@@ -99,10 +99,11 @@ def _sampled(work: Path, module: str, children: int, timeout: float, sample: int
                              timeout=timeout)
     codes = json.loads(meta_path.read_text())["exit_code_by_key"]
     killed = [n for n in chosen if codes.get(n) in KILLED_CODES]
-    chosen = [n for n in chosen if codes.get(n) is not None]  # a time-out leaves some unrun
+    not_run = sum(codes.get(n) is None for n in chosen)  # a time-out leaves some unrun
+    chosen = [n for n in chosen if codes.get(n) is not None]
     stats = {"killed": len(killed), "timeout": 0, "total": len(chosen), "population": len(names),
              "survived": sum(codes.get(n) == 0 for n in chosen),
-             "not_checked": sum(codes.get(n) is None for n in chosen), "finished": finished}
+             "not_checked": not_run, "finished": finished}
     return stats, [n for n in chosen if n not in set(killed)]
 
 
