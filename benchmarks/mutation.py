@@ -1,7 +1,8 @@
 """Mutation testing with mutmut: one module at a time, against the tests of that module.
 
 For each module named (default: all of TARGETS), the repository's ``clare/``, ``tests/``,
-``examples/`` and ``pyproject.toml`` are copied to a scratch directory, a ``[tool.mutmut]``
+``examples/``, ``benchmarks/`` (tests/automata loads the benchmark's generators) and
+``pyproject.toml`` are copied to a scratch directory, a ``[tool.mutmut]``
 section that mutates only that module and runs only its tests is appended to the copy's
 pyproject.toml (the real one is never touched), and ``mutmut run`` runs there. Printed per
 module: killed / total and the score; written to ``--out`` (default ``runs/mutation``): one
@@ -22,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import random
 import shutil
 import subprocess
 import sys
@@ -40,6 +42,8 @@ TARGETS: dict[str, list[str]] = {
     "clare/dsl/compiler.py": ["tests/dsl/test_compiler.py", "tests/dsl/test_diagnostics.py",
                               "tests/dsl/test_examples.py", "tests/dsl/test_properties.py"],
     "clare/automata/minimize.py": ["tests/automata/test_minimize.py"],
+    "clare/automata/hopcroft.py": ["tests/automata/test_minimize.py"],
+    "clare/automata/minimize_fast.py": ["tests/automata/test_minimize.py"],
     "clare/verify/exhaustive.py": ["tests/verify/test_exhaustive.py",
                                    "tests/verify/test_laws.py"],
     "clare/verify/statistical.py": ["tests/verify/test_statistical.py",
@@ -55,7 +59,7 @@ def _section(module: str, tests: list[str]) -> str:
         f'only_mutate = ["{module}"]\n'
         f"pytest_add_cli_args_test_selection = [{quoted}]\n"
         'pytest_add_cli_args = ["-p", "no:cacheprovider", "-x", "-q"]\n'
-        'also_copy = ["examples"]\n'
+        'also_copy = ["examples", "benchmarks"]\n'
     )
 
 
@@ -67,22 +71,62 @@ def _mutmut(work: Path, *args: str, timeout: float | None = None) -> str:
     return out.stdout + out.stderr
 
 
+def _mutmut_until(work: Path, *args: str, timeout: float | None = None) -> bool:
+    """``_mutmut`` that stops at ``timeout`` and keeps what was measured (mutmut writes each
+    result as it comes); False when it timed out."""
+    try:
+        _mutmut(work, *args, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return False
+    return True
+
+
+#: mutmut's exit codes (mutmut.stats.status_by_exit_code) that count as killed
+KILLED_CODES = {1, 3, 24, -24, 36, 152, 255}
+#: a name that matches no mutant: ``mutmut run`` with it only generates the mutants
+_NO_MUTANT = "__clare_no_such_mutant__"
+
+
+def _sampled(work: Path, module: str, children: int, timeout: float, sample: int,
+             seed: int) -> tuple[dict, list[str]]:
+    """Run ``sample`` mutants of ``module`` drawn uniformly (``random.Random(seed)``) from all
+    of them; returns mutmut-like stats over the sample and the names not killed."""
+    _mutmut(work, "run", "--max-children", str(children), _NO_MUTANT, timeout=timeout)
+    meta_path = work / "mutants" / (module + ".meta")
+    names = sorted(json.loads(meta_path.read_text())["exit_code_by_key"])
+    chosen = sorted(random.Random(seed).sample(names, min(sample, len(names))))
+    finished = _mutmut_until(work, "run", "--max-children", str(children), *chosen,
+                             timeout=timeout)
+    codes = json.loads(meta_path.read_text())["exit_code_by_key"]
+    killed = [n for n in chosen if codes.get(n) in KILLED_CODES]
+    not_run = sum(codes.get(n) is None for n in chosen)  # a time-out leaves some unrun
+    chosen = [n for n in chosen if codes.get(n) is not None]
+    stats = {"killed": len(killed), "timeout": 0, "total": len(chosen), "population": len(names),
+             "survived": sum(codes.get(n) == 0 for n in chosen),
+             "not_checked": not_run, "finished": finished}
+    return stats, [n for n in chosen if n not in set(killed)]
+
+
 def run_module(module: str, tests: list[str], children: int, timeout: float,
-               out_dir: Path) -> dict:
+               out_dir: Path, sample: int = 0, seed: int = 0) -> dict:
     with tempfile.TemporaryDirectory(prefix="clare-mutmut-") as tmp:
         work = Path(tmp)
         ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
-        for name in ("clare", "tests", "examples"):
+        for name in ("clare", "tests", "examples", "benchmarks"):
             shutil.copytree(ROOT / name, work / name, ignore=ignore)
         text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
         (work / "pyproject.toml").write_text(text + _section(module, tests), encoding="utf-8")
         t0 = time.perf_counter()
-        _mutmut(work, "run", "--max-children", str(children), timeout=timeout)
-        seconds = time.perf_counter() - t0
-        _mutmut(work, "export-cicd-stats")
-        stats = json.loads((work / "mutants" / "mutmut-cicd-stats.json").read_text())
-        names = [line.split(":")[0].strip()
-                 for line in _mutmut(work, "results").splitlines() if ":" in line]
+        if sample:
+            stats, names = _sampled(work, module, children, timeout, sample, seed)
+            seconds = time.perf_counter() - t0
+        else:
+            _mutmut(work, "run", "--max-children", str(children), timeout=timeout)
+            seconds = time.perf_counter() - t0
+            _mutmut(work, "export-cicd-stats")
+            stats = json.loads((work / "mutants" / "mutmut-cicd-stats.json").read_text())
+            names = [line.split(":")[0].strip()
+                     for line in _mutmut(work, "results").splitlines() if ":" in line]
         diffs = [f"== {n}\n{_mutmut(work, 'show', n)}" for n in names]
     killed = stats["killed"] + stats["timeout"]
     total = stats["total"]
@@ -91,6 +135,9 @@ def run_module(module: str, tests: list[str], children: int, timeout: float,
               "not_killed": {k: stats[k] for k in ("survived", "no_tests", "suspicious",
                                                     "skipped", "segfault") if stats.get(k)},
               "survivors": names, "seconds": round(seconds, 1)}
+    if sample:
+        result["sample"] = {"size": total, "of": stats["population"], "seed": seed,
+                            "not_run": stats["not_checked"], "finished": stats["finished"]}
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / (module.replace("/", ".") + ".txt")).write_text("\n".join(diffs) + "\n",
                                                                  encoding="utf-8")
@@ -104,6 +151,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--children", type=int, default=2, help="parallel mutmut workers")
     ap.add_argument("--timeout", type=float, default=1800, help="seconds per module at most")
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "mutation")
+    ap.add_argument("--sample", type=int, default=0, metavar="N",
+                    help="run only N mutants per module, drawn uniformly (0: all); for modules "
+                         "too large to mutate in full on a shared machine")
+    ap.add_argument("--seed", type=int, default=0, help="the sample's random seed")
     args = ap.parse_args(argv)
     if args.list:
         for module, tests in TARGETS.items():
@@ -114,7 +165,8 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"no tests configured for {unknown}; targets: {sorted(TARGETS)}")
     path = args.out / "scores.json"
     for module in args.modules or list(TARGETS):
-        r = run_module(module, TARGETS[module], args.children, args.timeout, args.out)
+        r = run_module(module, TARGETS[module], args.children, args.timeout, args.out,
+                       args.sample, args.seed)
         print(f"{module}: {r['killed']}/{r['total']} killed ({100 * (r['score'] or 0):.1f}%), "
               f"{len(r['survivors'])} not killed, {r['seconds']:.0f} s", flush=True)
         scores = json.loads(path.read_text()) if path.exists() else {}

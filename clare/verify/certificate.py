@@ -20,19 +20,13 @@ from pathlib import Path
 from typing import Any
 
 from clare.automata.automaton import Automaton
+from clare.automata.canonical import content_hash
 from clare.errors import SerializationError
 from clare.verify.counterexample import Counterexample, Verdict
 from clare.verify.sul import Start
 
 SCHEMA = "clare.certificate/1"
 BUNDLE_SCHEMA = SCHEMA + "+bundle"
-
-
-def automaton_hash(a: Automaton) -> str:
-    """The IR content hash (``clare.automata.canonical.content_hash``, labels observed)."""
-    from clare.automata.canonical import content_hash
-
-    return content_hash(a, observe="labels")
 
 
 def model_hash(model_dir: str | Path) -> str:
@@ -174,7 +168,7 @@ def make(
     from clare import __version__
 
     return Certificate(
-        automaton=AutomatonRef(spec.name, automaton_hash(spec),
+        automaton=AutomatonRef(spec.name, content_hash(spec),
                                tuple(s.name for s in spec.states), task or spec.task),
         model=model, encoder=encoder, passed=all(v.passed for v in verdicts),
         checks=tuple(verdicts), starts=tuple(start_rows(verdicts)),

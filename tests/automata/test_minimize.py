@@ -5,7 +5,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from clare.automata import hopcroft
 from clare.automata.minimize import minimize, minimize_table, partition
+from clare.automata.minimize_fast import Tuning
+from clare.automata.minimize_fast import partition as fast_partition
 from clare.automata.strategies import automata, words
 from clare.automata.table import Table, lower
 
@@ -89,8 +92,9 @@ def _same_partition(x: np.ndarray, y: np.ndarray) -> bool:
 @settings(max_examples=50, deadline=None)
 @given(tables(), st.sampled_from((0.0, 0.25, float("inf"))))
 def test_partition_agrees_with_moore(t, dense_fraction):
-    block = partition(t, dense_fraction=dense_fraction)
+    block = fast_partition(t, Tuning(dense_fraction=dense_fraction))
     assert _same_partition(block, _moore_classes(t))
+    assert block.tolist() == hopcroft.partition(t).tolist()
     # Blocks are numbered by smallest member.
     firsts = [int(np.flatnonzero(block == b)[0]) for b in range(int(block.max()) + 1)]
     assert firsts == sorted(firsts)
@@ -125,8 +129,8 @@ def test_partition_on_larger_random_tables_agrees_with_moore(n, k):
     expected = _moore_classes(t)
     for mode in ({"dense_fraction": 0.0, "small_round": 0},
                  {"dense_fraction": float("inf"), "small_round": 0},
-                 {"small_round": 10**9}, {"small_round": 500, "budget": 100}, {}):
-        assert _same_partition(partition(t, **mode), expected)
+                 {"small_round": 10**9}, {"small_round": 500, "sequential_budget": 100}, {}):
+        assert _same_partition(fast_partition(t, Tuning(**mode)), expected)
 
 
 def test_minimize_on_chain_table():
@@ -187,7 +191,7 @@ def test_partition_at_scale_agrees_with_moore(family, slow_scale):
 def test_partition_survives_hash_collisions(monkeypatch):
     # With all multipliers 1 the signature hash collides all the time, so the exact check must
     # catch it and the lexicographic fallback must give the same partition.
-    import clare.automata.minimize as mod
+    import clare.automata.minimize_fast as mod
 
     monkeypatch.setattr(mod, "_mult", lambda k: np.ones(k + 1, dtype=np.uint64))
     rng = np.random.default_rng(11)
@@ -195,7 +199,7 @@ def test_partition_survives_hash_collisions(monkeypatch):
         delta = rng.integers(0, n, (n, k))
         delta[: n // 2] %= 40
         t = Table(delta, 0, rng.integers(0, 3, n))
-        assert _same_partition(partition(t, small_round=0), _moore_classes(t))
+        assert _same_partition(fast_partition(t, Tuning(small_round=0)), _moore_classes(t))
 
 
 # Landmark passes (deep automata): forced on small tables in every combination of triggers.
@@ -204,17 +208,20 @@ LANDMARK_MODES = (
     {"landmark_min_states": 0, "deep_rounds": 1, "landmark_rounds": 1, "landmarks": 1},
     {"landmark_min_states": 0, "deep_rounds": 2, "landmark_rounds": 2, "landmark_passes": 8},
     {"landmark_min_states": 0, "small_round": 0, "landmarks": 2, "dense_fraction": 0.0},
-    {"landmark_min_states": 0, "small_round": 10**9, "budget": 5},
+    {"landmark_min_states": 0, "small_round": 10**9, "sequential_budget": 5},
     {"landmark_min_states": 0, "deep_rounds": 1, "landmark_depth": 0.5},  # never deep enough
     {"landmark_passes": 0},
+    {"landmark_min_states": 0, "deep_rounds": 0, "landmark_candidates": 1},  # sampled choice
+    {"max_handovers": 0, "late_round_divisor": 1, "small_round": 10**9, "sequential_budget": 50},
 )
 
 
 @settings(max_examples=30, deadline=None)
 @given(tables(), st.sampled_from(LANDMARK_MODES))
 def test_partition_with_landmark_passes_agrees_with_moore(t, mode):
-    block = partition(t, **mode)
+    block = fast_partition(t, Tuning(**mode))
     assert _same_partition(block, _moore_classes(t))
+    assert block.tolist() == hopcroft.partition(t).tolist()
     firsts = [int(np.flatnonzero(block == b)[0]) for b in range(int(block.max()) + 1)]
     assert firsts == sorted(firsts)
 
@@ -255,11 +262,11 @@ def _doubled(t: Table) -> Table:
 def test_partition_on_chains_and_tori_agrees_with_moore(table):
     expected = _moore_classes(table)
     for mode in LANDMARK_MODES + ({},):
-        assert _same_partition(partition(table, **mode), expected), mode
+        assert _same_partition(fast_partition(table, Tuning(**mode)), expected), mode
 
 
 def test_landmark_distances_are_shortest_word_lengths():
-    from clare.automata.minimize import _distances_to
+    from clare.automata.minimize_fast import _distances_to, _Inverse
 
     rng = np.random.default_rng(5)
     n, k = 60, 3
@@ -267,7 +274,7 @@ def test_landmark_distances_are_shortest_word_lengths():
     delta[: n // 2] %= 7  # some states cannot reach the high-numbered ones
     t = Table(delta, 0, np.zeros(n, dtype=np.int64))
     for targets in ([5], [40, 41], [0, 13, 59], [59]):
-        got = _distances_to(t, np.array(targets), {})
+        got = _distances_to(_Inverse(t), np.array(targets))
         for q in range(n):  # brute force: BFS forwards from q
             dist, frontier, seen = 0, {q}, {q}
             while frontier and not frontier & set(targets):
@@ -281,5 +288,259 @@ def test_minimize_on_large_lock_and_torus_uses_landmarks_and_stays_exact():
     # Big enough for the default landmark passes; a doubled copy must merge back exactly.
     for t in (_lock(5000, 4), _torus(72, 4), _torus(72, 8)):
         d = _doubled(t)
-        assert _same_partition(partition(d), np.repeat(partition(t, landmark_passes=0), 2))
+        assert _same_partition(partition(d),
+                               np.repeat(fast_partition(t, Tuning(landmark_passes=0)), 2))
         assert minimize_table(d)[0].num_states == t.num_states
+
+
+# Plain Hopcroft (clare.automata.hopcroft) is the reference every engine must equal exactly:
+# both number blocks by smallest member, so equal partitions are equal arrays.
+
+
+@settings(max_examples=200, deadline=None)
+@given(tables())
+def test_hopcroft_agrees_with_moore(t):
+    block = hopcroft.partition(t)
+    assert _same_partition(block, _moore_classes(t))
+    firsts = [int(np.flatnonzero(block == b)[0]) for b in range(int(block.max()) + 1)]
+    assert firsts == sorted(firsts)
+
+
+@settings(max_examples=100, deadline=None)
+@given(tables(max_states=80, max_symbols=5), st.sampled_from(LANDMARK_MODES + ({},)))
+def test_hopcroft_fast_engine_and_moore_give_one_partition(t, mode):
+    plain = hopcroft.partition(t)
+    assert fast_partition(t, Tuning(**mode)).tolist() == plain.tolist()
+    assert partition(t).tolist() == plain.tolist()
+    assert _same_partition(plain, _moore_classes(t))
+
+
+def _benchmark_make():
+    """``make`` of benchmarks/automata.py (the benchmark's generators), loaded from its file."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "automata.py"
+    spec = importlib.util.spec_from_file_location("clare_bench_automata", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.make, mod.FAMILIES
+
+
+@pytest.mark.parametrize("k", [1, 2, 4])
+def test_hopcroft_fast_engine_and_moore_agree_on_the_benchmark_families(k):
+    make, families = _benchmark_make()
+    for family in families:
+        for n, seed in ((60, 0), (400, 1)):
+            t = make(family, n, k, seed)
+            plain = hopcroft.partition(t)
+            assert _same_partition(plain, _moore_numpy(t)), (family, n)
+            assert fast_partition(t, Tuning()).tolist() == plain.tolist(), (family, n)
+            assert fast_partition(t, Tuning(**LANDMARK_MODES[0])).tolist() == plain.tolist()
+        # Large enough for the default landmark passes (>= 4096 states).
+        t = make(family, 4200, k, 2)
+        assert fast_partition(t).tolist() == hopcroft.partition(t).tolist(), family
+
+
+def test_minimize_uses_plain_hopcroft_up_to_the_threshold_and_the_fast_engine_above(
+        monkeypatch):
+    from clare.automata import minimize as mod
+
+    calls = []
+    plain_engine, fast_engine = hopcroft.partition, fast_partition
+    monkeypatch.setattr(mod.hopcroft, "partition",
+                        lambda t: calls.append("plain") or plain_engine(t))
+    monkeypatch.setattr(mod.minimize_fast, "partition",
+                        lambda t: calls.append("fast") or fast_engine(t))
+    rng = np.random.default_rng(4)
+    for n, k, engine in ((5, 3, "plain"), (64, 4, "plain"), (65, 4, "fast"), (300, 4, "fast")):
+        delta = rng.integers(0, n, (n, k))
+        delta[: n // 2] %= max(1, n // 8)
+        t = Table(delta, 0, rng.integers(0, 2, n))
+        calls.clear()
+        got = mod.partition(t).tolist()
+        assert calls == [engine], (n, k)
+        assert got == plain_engine(t).tolist() == fast_engine(t).tolist()
+
+
+# -- the fast engine's parts and its documented strategy (tests/automata: mutation testing) ---
+
+
+def test_argsort_stable_equals_numpy_stable_argsort_in_every_key_range():
+    from clare.automata.minimize_fast import _argsort_stable
+
+    rng = np.random.default_rng(8)
+    for top in (1, 1 << 16, (1 << 16) + 1, 1 << 20, 1 << 32, (1 << 32) + 5, 1 << 40):
+        keys = rng.integers(0, top, 5000)
+        keys[:3] = [0, top - 1, top - 1]  # the range's ends, and a tie
+        assert _argsort_stable(keys).tolist() == np.argsort(keys, kind="stable").tolist(), top
+    assert _argsort_stable(np.zeros(0, dtype=np.int64)).tolist() == []
+
+
+def test_ranges_concatenates_aranges():
+    from clare.automata.minimize_fast import _ranges
+
+    got = _ranges(np.array([5, 0, 9]), np.array([2, 0, 3]))
+    assert got.tolist() == [5, 6, 9, 10, 11]
+    assert _ranges(np.array([3]), np.array([0])).tolist() == []
+
+
+@settings(max_examples=60, deadline=None)
+@given(tables(), st.integers(-(10**12), 10**12), st.integers(1, 10**6))
+def test_fast_engine_compares_outputs_by_value_whatever_their_range(t, shift, scale):
+    # Outputs far apart (not 0..m-1) take the sorting branch of the initial partition.
+    far = Table(t.delta, t.initial, t.outputs * scale + shift)
+    assert fast_partition(far).tolist() == hopcroft.partition(t).tolist()
+    assert fast_partition(far, Tuning(**LANDMARK_MODES[0])).tolist() == (
+        hopcroft.partition(t).tolist())
+
+
+def _spy(monkeypatch, name: str) -> list:
+    """Count the calls of minimize_fast's ``name`` (the function still runs)."""
+    import clare.automata.minimize_fast as mod
+
+    calls: list = []
+    real = getattr(mod, name)
+
+    def wrapper(*args, **kwargs):
+        calls.append(args)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(mod, name, wrapper)
+    return calls
+
+
+def test_a_long_chain_is_separated_by_one_landmark_pass(monkeypatch):
+    # The documented fast path for a combination lock: one pass, every state alone, no round
+    # in plain Python and no further Hopcroft round.
+    passes = _spy(monkeypatch, "_landmark_labels")
+    plain = _spy(monkeypatch, "_refine_sequential")
+    rounds = _spy(monkeypatch, "_split_round")
+    t = _lock(5000, 4)
+    assert fast_partition(t).tolist() == list(range(5000))
+    assert (len(passes), len(plain), len(rounds)) == (1, 0, 0)
+
+
+def test_no_landmark_pass_below_the_size_threshold_or_when_switched_off(monkeypatch):
+    passes = _spy(monkeypatch, "_landmark_labels")
+    plain = _spy(monkeypatch, "_refine_sequential")
+    small = _lock(Tuning().landmark_min_states - 1, 2)
+    assert fast_partition(small).max() == small.num_states - 1
+    assert passes == [] and len(plain) >= 1  # a chain's small rounds go to the plain loop
+    big = _lock(5000, 2)
+    fast_partition(big, Tuning(landmark_passes=0))
+    fast_partition(big, Tuning(landmarks=0))
+    assert passes == []
+
+
+def test_shallow_random_tables_never_pause_for_a_landmark_pass(monkeypatch):
+    passes = _spy(monkeypatch, "_landmark_labels")
+    rng = np.random.default_rng(1)
+    n = 6000
+    t = Table(rng.integers(0, n, (n, 4)), 0, rng.integers(0, 2, n))
+    assert _same_partition(fast_partition(t), _moore_numpy(t))
+    assert passes == []
+
+
+def test_a_large_torus_is_reached_from_everywhere_quickly_so_its_pass_is_dropped(monkeypatch):
+    # landmark_depth: the first landmark is within n / 500 steps of every state of a 72 x 72
+    # torus (at most 72 steps, n / 500 = 10.4: not within, a pass is taken); with depth 50
+    # (n / 50 = 104 > 72) the pass is dropped after its first BFS.
+    import clare.automata.minimize_fast as mod
+
+    t = _torus(72, 4)
+    labels = []
+    real = mod._landmark_labels
+    monkeypatch.setattr(mod, "_landmark_labels", lambda *a: labels.append(real(*a)) or labels[-1])
+    expected = hopcroft.partition(t).tolist()
+    assert fast_partition(t).tolist() == expected
+    assert labels and labels[0] is not None
+    labels.clear()
+    assert fast_partition(t, Tuning(landmark_depth=50)).tolist() == expected
+    assert labels == [None]
+
+
+def test_the_plain_loop_hands_back_to_vectorised_rounds_past_its_budget(monkeypatch):
+    plain = _spy(monkeypatch, "_refine_sequential")
+    rounds = _spy(monkeypatch, "_split_round")
+    t = _doubled(_torus(20, 4))
+    expected = hopcroft.partition(t).tolist()
+    assert fast_partition(t, Tuning(small_round=10**9, sequential_budget=0)).tolist() == expected
+    no_budget = len(plain)
+    plain.clear()
+    assert fast_partition(t, Tuning(small_round=10**9)).tolist() == expected
+    # With no budget every small round goes back and forth; with the default, fewer trips.
+    assert no_budget > len(plain) >= 1
+    rounds.clear()
+    assert fast_partition(t, Tuning(small_round=0)).tolist() == expected
+    assert len(rounds) >= 1  # small_round 0: vectorised rounds only
+    plain.clear()
+    fast_partition(t, Tuning(small_round=0))
+    assert plain == []
+
+
+def test_dense_and_sparse_rounds_compute_the_same_signatures():
+    from clare.automata.minimize_fast import (
+        _Inverse,
+        _Partition,
+        _signatures_dense,
+        _signatures_sparse,
+    )
+
+    rng = np.random.default_rng(2)
+    for n, k in ((50, 3), (400, 5)):
+        t = Table(rng.integers(0, n, (n, k)), 0, rng.integers(0, 3, n))
+        part = _Partition.from_labels(t.outputs)
+        members = part.queued_members()
+        p1, s1 = _signatures_dense(part, members, t.delta)
+        p2, s2 = _signatures_sparse(part, members, _Inverse(t))
+        assert p1.tolist() == p2.tolist() and s1.tolist() == s2.tolist()
+        # Brute force: state p's signature on c is the queued block delta(p, c) is in, or -1.
+        queued = set(part.queue.tolist())
+        want = {p: [int(part.block_of[d]) if part.block_of[d] in queued else -1
+                    for d in t.delta[p]] for p in range(n)}
+        assert {int(p): s.tolist() for p, s in zip(p1, s1, strict=True)} == {
+            p: w for p, w in want.items() if max(w) >= 0}
+
+
+def test_initial_partition_queues_all_label_blocks_but_one_largest():
+    from clare.automata.minimize_fast import _Partition
+
+    part = _Partition.from_labels(np.array([7, 3, 7, 9, 7, 3]))
+    assert part.block_of.tolist() == [1, 0, 1, 2, 1, 0]  # numbered in label order
+    assert part.nb == 3 and sorted(part.queue.tolist()) == [0, 2]
+    for b in range(part.nb):  # every block is its range of elems
+        members = part.elems[part.first[b]:part.end[b]].tolist()
+        assert sorted(members) == np.flatnonzero(part.block_of == b).tolist()
+    assert (part.loc[part.elems] == np.arange(6)).all()
+    single = _Partition.from_labels(np.array([4, 4, 4]))
+    assert single.nb == 1 and single.queue.tolist() == []
+
+
+def test_one_allowed_landmark_pass_is_taken(monkeypatch):
+    passes = _spy(monkeypatch, "_landmark_labels")
+    assert fast_partition(_lock(5000, 2), Tuning(landmark_passes=1)).max() == 4999
+    assert len(passes) == 1
+
+
+def test_a_landmark_pass_remembers_each_states_distance_to_the_landmarks():
+    # marks.far after a pass: per state, the least distance to a landmark block so far (the
+    # next landmark is chosen farthest by it). On a torus whose only accepting state is 0, the
+    # first pass has one landmark, {0}: far is the distance to state 0.
+    from clare.automata.minimize_fast import (
+        _distances_to,
+        _Inverse,
+        _landmark_labels,
+        _Landmarks,
+        _Partition,
+    )
+
+    t = _torus(30, 4)
+    inverse, marks = _Inverse(t), _Landmarks(t.num_states)
+    part = _Partition.from_labels(t.outputs)
+    labels = _landmark_labels(inverse, part.block_of, part.queue, Tuning(landmark_depth=10**9),
+                              marks)
+    d0 = _distances_to(inverse, np.array([0]))
+    assert marks.used == {0} and marks.depth == int(d0.max()) == 30
+    assert marks.far.tolist() == d0.tolist()
+    assert _same_partition(labels, d0)  # the partition {0} | rest, split by distance
