@@ -122,6 +122,9 @@ def export(model_dir: str | Path, out: str | Path, parity: ParityConfig | None =
         "certificate": cert,
         "certificate_status": cert_status,
         "policy": None,
+        # the engine a robot runs by default (Bundle.load(engine=None)); both engines pass the
+        # parity checks below and are both checked by `clare verify BUNDLE`
+        "runtime": {"engine": "numpy", "engines": ["numpy", "onnx"]},
         "versions": _versions(),
     }
     files = {GRAPH_FILES[k]: b for k, b in graphs.items()}

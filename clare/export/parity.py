@@ -130,9 +130,9 @@ class _Compare:
 
 
 def random_words(net: Any, engine: Any, manifest: dict[str, Any],
-                 config: ParityConfig) -> ParityResult:
+                 config: ParityConfig, ref: Any = None) -> ParityResult:
     rng = np.random.default_rng(config.seed)
-    ref = _Torch(net)
+    ref = _Torch(net) if ref is None else ref
     emb = manifest["embeddings"]
     automata = manifest["automata"]
     walks = max(1, config.steps // config.length)
@@ -157,18 +157,18 @@ def random_words(net: Any, engine: Any, manifest: dict[str, Any],
         x = ev.astype(np.float32)
         a, b = ref.step(a[0], x, ca), engine.step(b[0], x, cb)
         cmp.add(a, b)
-    return ParityResult(engine.name, "random", walks, cmp.steps, cmp.mismatches, cmp.outputs,
+    return ParityResult(_name(engine, ref), "random", walks, cmp.steps, cmp.mismatches, cmp.outputs,
                         cmp.logits, cmp.hidden, config.tolerance,
                         round(time.perf_counter() - t0, 3))
 
 
 def one_robot(net: Any, engine: Any, manifest: dict[str, Any],
-              config: ParityConfig) -> ParityResult:
+              config: ParityConfig, ref: Any = None) -> ParityResult:
     """The random walks' first ``walks`` rows, stepped one robot at a time (the engines have
     a separate path for a batch of one)."""
     walks = max(1, min(config.one_robot_walks, config.steps // config.length))
     rng = np.random.default_rng(config.seed + 1)
-    ref = _Torch(net)
+    ref = _Torch(net) if ref is None else ref
     emb = manifest["embeddings"]
     automata = manifest["automata"]
     n = len(manifest["events"])
@@ -191,15 +191,15 @@ def one_robot(net: Any, engine: Any, manifest: dict[str, Any],
             x = ev.astype(np.float32)
             a, b = ref.step(a[0], x, ca), engine.step(b[0], x, cb)
             cmp.add(a, b)
-    return ParityResult(engine.name, "random, one robot", walks, cmp.steps, cmp.mismatches,
+    return ParityResult(_name(engine, ref), "random, one robot", walks, cmp.steps, cmp.mismatches,
                         cmp.outputs, cmp.logits, cmp.hidden, config.tolerance,
                         round(time.perf_counter() - t0, 3))
 
 
 def exhaustive_words(net: Any, engine: Any, manifest: dict[str, Any], automata: list[Any],
-                     config: ParityConfig) -> ParityResult:
+                     config: ParityConfig, ref: Any = None) -> ParityResult:
     """``automata``: the family's ``clare.automata.Automaton`` objects (for the classes)."""
-    ref = _Torch(net)
+    ref = _Torch(net) if ref is None else ref
     emb = manifest["embeddings"]
     events = list(manifest["events"])
     t0 = time.perf_counter()
@@ -226,20 +226,29 @@ def exhaustive_words(net: Any, engine: Any, manifest: dict[str, Any], automata: 
                 g = engine.step(g[0][parent], x, cb)
                 cmp.add(r, g)
                 nodes += len(x)
-    return ParityResult(engine.name, f"exhaustive depth {config.depth}", nodes, cmp.steps,
+    return ParityResult(_name(engine, ref), f"exhaustive depth {config.depth}", nodes, cmp.steps,
                         cmp.mismatches, cmp.outputs, cmp.logits, cmp.hidden, config.tolerance,
                         round(time.perf_counter() - t0, 3))
 
 
+def _name(engine: Any, ref: Any) -> str:
+    return engine.name if ref is None or ref.name == "torch" else f"{engine.name}/{ref.name}"
+
+
 def check(net: Any, engines: list[Any], manifest: dict[str, Any], automata: list[Any],
           config: ParityConfig | None = None) -> list[ParityResult]:
-    """Every engine against torch on both word sets."""
+    """Every engine against torch on both word sets; then each engine against the first (the
+    robot's, ``numpy``) directly: named ``numpy/onnx``, the numpy engine against the ONNX
+    graphs run by onnxruntime."""
     config = ParityConfig() if config is None else config
     out = []
-    for engine in engines:
+    pairs = [(e, None) for e in engines] + [(e, engines[0]) for e in engines[1:]]
+    for engine, ref in pairs:
+        if ref is not None:
+            engine, ref = ref, engine  # "numpy/onnx": the robot's engine, the graphs as reference
         if config.steps:
-            out.append(random_words(net, engine, manifest, config))
-            out.append(one_robot(net, engine, manifest, config))
+            out.append(random_words(net, engine, manifest, config, ref))
+            out.append(one_robot(net, engine, manifest, config, ref))
         if config.depth:
-            out.append(exhaustive_words(net, engine, manifest, automata, config))
+            out.append(exhaustive_words(net, engine, manifest, automata, config, ref))
     return out

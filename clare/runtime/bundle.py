@@ -53,11 +53,15 @@ class Step:
 
 
 class Bundle:
-    """An exported tracker (module docstring). ``engine``: ``"numpy"`` (default; fastest for
-    a few robots) or ``"onnx"`` (onnxruntime; for large batches)."""
+    """An exported tracker (module docstring). ``engine``: ``"numpy"`` (the manifest's default;
+    fastest for a few robots) or ``"onnx"`` (onnxruntime; for large batches). ``threads``: BLAS
+    (numpy) or intra-op (onnxruntime) threads; 2 halves one robot's step on a CPU whose
+    per-core L2 cache is smaller than the tracker's weights (docs/export.md, *Latency*)."""
 
     def __init__(self, root: Path, manifest: dict[str, Any], files: dict[str, bytes],
-                 engine: str = "numpy", threads: int = 1, encoder: Any = None) -> None:
+                 engine: str | None = None, threads: int = 1, encoder: Any = None) -> None:
+        if engine is None:  # the manifest's (bundles before it was recorded: numpy)
+            engine = manifest.get("runtime", {}).get("engine", "numpy")
         self.root = root
         self.manifest = manifest
         self.hash: str = manifest["content_hash"]
@@ -85,11 +89,15 @@ class Bundle:
         self._ctx: np.ndarray | None = None
         self._task: np.ndarray | None = None
         self._single = True
+        self._hot: engines._Hot | None = None  # the numpy engine's one-robot path, after reset
+        self._desc0: list[str] = []
+        self._n1 = (len(self.events),)
 
     @classmethod
-    def load(cls, path: str | Path, engine: str = "numpy", threads: int = 1,
+    def load(cls, path: str | Path, engine: str | None = None, threads: int = 1,
              encoder: Any = None) -> Bundle:
-        """Read ``path`` (every file checked against the manifest's hashes)."""
+        """Read ``path`` (every file checked against the manifest's hashes); ``engine`` None:
+        the one the manifest names (``runtime.engine``, ``numpy``)."""
         root = Path(path)
         manifest, files = read(root)
         return cls(root, manifest, files, engine, threads, encoder)
@@ -168,6 +176,10 @@ class Bundle:
         self._task = np.asarray([decoded_task[r] if (j := idx[r if len(idx) > 1 else 0]) is None
                                  else j for r in range(rows)], dtype=np.int64)
         self._single = rows == 1 and batch == 1
+        self._hot = None
+        if self._single and isinstance(self.engine, engines.NumpyEngine):
+            self._hot = self.engine.one_robot(h, ctx, self._nt)
+            self._desc0 = self._desc[int(self._task[0])]
         return self._result(logits)
 
     @property
@@ -176,7 +188,8 @@ class Bundle:
 
     @property
     def hidden(self) -> np.ndarray:
-        """The robots' hidden states ``[B, d]`` (read-only)."""
+        """The robots' hidden states ``[B, d]`` (read-only; for one robot on the numpy engine a
+        view that stays valid through the next step: copy it to keep it)."""
         if self._h is None:
             raise BundleError("call reset(...) first")
         return self._h
@@ -194,11 +207,18 @@ class Bundle:
     def step(self, events: Any) -> Step:
         """Advance every robot by one event vector: a bool array ``[n]`` (one robot) or
         ``[B, n]``, or a set of event names (one robot)."""
+        if self._hot is not None and type(events) is np.ndarray and events.shape == self._n1 \
+                and self._hot.one.current(self._h):
+            return self._step_one(events)
         if self._h is None:
             raise BundleError("call reset(...) before step(events)")
         if not isinstance(events, np.ndarray):
             events = self.vector(events) if isinstance(events, set | frozenset | list | tuple) \
                 and all(isinstance(e, str) for e in events) else np.asarray(events)
+        if self._hot is not None and events.shape == self._n1 and events.dtype != object:
+            if not self._hot.one.current(self._h):
+                self._hot = self.engine.one_robot(self._h, self._ctx, self._nt)
+            return self._step_one(events)
         if events.ndim == 1:
             events = events.reshape(1, -1)
         if events.shape != (self._h.shape[0], len(self.events)):
@@ -207,6 +227,15 @@ class Bundle:
                               f"{list(self.events)}")
         self._h, logits = self.engine.step(self._h, events.astype(np.float32), self._ctx)
         return self._result(logits)
+
+    def _step_one(self, events: np.ndarray) -> Step:
+        """The numpy engine's hot path for one robot (same arithmetic as its batch-of-one step,
+        checked by the same parity tests)."""
+        hot = self._hot
+        j, s, t = hot(events)
+        one = hot.one
+        self._h = one.h[j]
+        return Step(self.states[s], self._desc0[s], None, s, self.tasks[t], one.logits[j])
 
     def _result(self, logits: np.ndarray) -> Step:
         nt = self._nt

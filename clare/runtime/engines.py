@@ -131,10 +131,22 @@ class NumpyEngine:
              ctx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if h.shape[0] == 1 and ctx.shape[0] == 1:
             return self._threaded(self._one.step, h, events, ctx)
+        self._one.cur = -1
         return self._threaded(self._step, h, events, ctx)
 
     def decode(self, h: np.ndarray) -> np.ndarray:
         return self._threaded(self._decode, h)
+
+    def one_robot(self, h: np.ndarray, ctx: np.ndarray, n_tasks: int) -> _Hot | None:
+        """The hot path of one robot whose state is ``h`` ``[1, d]`` (what ``start`` or ``step``
+        returned), for :meth:`Bundle.step <clare.runtime.Bundle.step>`; None for a batch."""
+        if h.shape[0] != 1 or ctx.shape[0] != 1:
+            return None
+        one = self._one
+        if not one.current(h):
+            self._threaded(one.load, np.asarray(h, np.float32), ctx)
+        one.set_context(ctx)
+        return _Hot(one, n_tasks, self._blas, self.threads)
 
     def _context(self, y: np.ndarray) -> np.ndarray:
         return _f32(y) @ self._w_y_t + self._b_y
@@ -152,8 +164,8 @@ class NumpyEngine:
         logits = np.maximum(g[:, :k], 0.0) @ self._w_2_t + self._b_2
         h.flags.writeable = False
         self._last = (h, g[:, k:])
-        if len(h) == 1:  # the one-robot path's W_h h (pre-halved) for its first step
-            self._one.last = (h, g[0, k:] * np.float32(0.5))
+        if len(h) == 1:  # the one-robot path starts from this h
+            self._one.cur = -1
         return h, logits
 
     def _start(self, h0: np.ndarray, ctx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -179,86 +191,158 @@ class NumpyEngine:
 
 
 class _OneRobot:
-    """The event step of one robot, in as few numpy calls as the algebra allows.
+    """The event step of one robot: preallocated buffers and as few numpy calls as the algebra
+    allows (for one robot each numpy call, ~0.5 us, weighs against the ~15 us of arithmetic).
 
-    For one robot the matrix-vector products are ~15 us and each numpy call ~0.5 us, so this
-    path trims calls: biases ride in an extra weight column against a constant 1 in the vector;
-    the r and z rows of W_h and of the input term are pre-scaled by 1/2 so that
-    sigma(x) = (1 + tanh(x/2)) / 2 costs one ``tanh`` for both gates; the n rows of W_h by 1/2 so
-    that r * b_n = (1 + t_r) * b_n / 2; and the input term W_e x + c is looked up per event
-    vector (2^n rows, computed once per context). Same weights, same parity checks.
+    - biases ride in an extra weight column against a constant 1 in the vector;
+    - one product ``[W_1; W_h / 2] [h'; 1]`` both decodes h' and prepares the next step's
+      recurrent term;
+    - the r and z rows of W_h and of the input term are pre-scaled by 1/2 so that
+      sigma(x) = (1 + tanh(x/2)) / 2 costs one ``tanh`` for both gates; the n rows of W_h by 1/2
+      so that r * b_n = (1 + t_r) * b_n / 2;
+    - the input term W_e x + c is looked up per event vector (2^n rows, built once per context;
+      the row is found from the vector's bytes);
+    - every intermediate lives in a buffer allocated once; h and the logits alternate between
+      two buffers, so what :meth:`step` returned stays valid through the next step.
+
+    Same weights as the graphs, and the same parity checks against torch at export
+    (``random, one robot``) and in ``clare verify BUNDLE``.
     """
 
     MAX_EVENTS = 10  # above this the 2^n table is too big: compute W_e x + c per step
 
     def __init__(self, w: dict[str, np.ndarray], w_s_t: np.ndarray, b_s: np.ndarray) -> None:
-        d = int(w["W_h"].shape[1])
-        self.d, self.k = d, int(w["W_1"].shape[0])
-        half = np.ones(3 * d, np.float32)
-        half[:] = 0.5  # r, z: sigma via tanh(x/2); n: the /2 of (1 + t_r) * b_n / 2
-        #: rows [W_1; W_h * half], with the biases as a last column: [k + 3d, d + 1]
+        d, k = int(w["W_h"].shape[1]), int(w["W_1"].shape[0])
+        self.d, self.k = d, k
+        #: rows [W_1; W_h / 2], with the biases as a last column: [k + 3d, d + 1]
         top = np.concatenate([w["W_1"], w["b_1"][:, None]], 1)
-        rec = np.concatenate([w["W_h"], w["b_h"][:, None]], 1) * half[:, None]
+        rec = np.concatenate([w["W_h"], w["b_h"][:, None]], 1) * np.float32(0.5)
         self.w_cat = np.ascontiguousarray(np.concatenate([top, rec], 0), dtype=np.float32)
         self.w_2 = np.ascontiguousarray(np.concatenate([w["W_2"], w["b_2"][:, None]], 1))
         self.w_e = w["W_e"]
         self.scale_in = np.ones(3 * d, np.float32)
         self.scale_in[: 2 * d] = 0.5
-        self.w_h_t, self.b_h = np.ascontiguousarray(w["W_h"].T), w["b_h"]
-        self.n_events = int(w["W_e"].shape[0])
-        self.powers = (1 << np.arange(self.n_events)).astype(np.int64)
-        codes = np.arange(1 << min(self.n_events, self.MAX_EVENTS))
-        self.patterns = ((codes[:, None] >> np.arange(self.n_events)) & 1).astype(np.float32)
-        self.table: np.ndarray | None = None
+        self.n_events = n = int(w["W_e"].shape[0])
         self.table_ctx: np.ndarray | None = None
-        #: the last returned h and its scaled [W_h h + b_h] (3d)
-        self.last: tuple[np.ndarray, np.ndarray] | None = None
+        self.table: np.ndarray | None = None
+        codes = np.arange(1 << min(n, self.MAX_EVENTS))
+        self.patterns = ((codes[:, None] >> np.arange(n)) & 1).astype(np.float32)
+        #: bool event vector's bytes -> its table row
+        self.code = {p.astype(bool).tobytes(): i for i, p in enumerate(self.patterns)} \
+            if n <= self.MAX_EVENTS else {}
+        n_out = int(w["W_2"].shape[0])
+        # two of each: [h' | 1], [W_1 h' + b_1 | (W_h h' + b_h) / 2], logits
+        self.x = [np.ones((1, d + 1), np.float32) for _ in range(2)]
+        self.g = [np.zeros((1, k + 3 * d), np.float32) for _ in range(2)]
+        self.logits = [np.zeros((1, n_out), np.float32) for _ in range(2)]
+        self.h = [x[:, :d] for x in self.x]  # the [1, d] views returned as h (read-only)
+        for v in self.h:
+            v.flags.writeable = False
+        self.hv = [x[0, :d] for x in self.x]
+        self.xv = [x[0] for x in self.x]
+        self.gv = [g[0] for g in self.g]
+        self.dec = [g[0, :k] for g in self.g]
+        self.b_rz = [g[0, k : k + 2 * d] for g in self.g]
+        self.b_n = [g[0, k + 2 * d :] for g in self.g]
+        self.lv = [lg[0] for lg in self.logits]
+        self.y = np.ones(k + 1, np.float32)  # [relu(W_1 h + b_1) | 1]
+        self.yk = self.y[:k]
+        self.t = np.empty(2 * d, np.float32)
+        self.t_r, self.t_z = self.t[:d], self.t[d:]
+        self.n = np.empty(d, np.float32)
+        self.a = np.empty(3 * d, np.float32)  # the input term when there is no table
+        self.cur = -1  # which buffer holds the current h (-1: none)
 
-    def _input(self, events: np.ndarray, ctx: np.ndarray) -> np.ndarray:
-        """(W_e x + c) * scale_in for the one robot's event vector."""
-        if self.n_events > self.MAX_EVENTS:
-            return (np.asarray(events, np.float32)[0] @ self.w_e + ctx[0]) * self.scale_in
-        if self.table_ctx is not ctx:
-            self.table = (self.patterns @ self.w_e + ctx[0]) * self.scale_in
-            self.table_ctx = ctx
-        row = np.asarray(events)[0]
-        return self.table[int(self.powers[row != 0].sum())]
+    def load(self, h: np.ndarray, ctx: np.ndarray) -> None:
+        """Make ``h`` ``[1, d]`` the current state (one product), under context ``ctx``."""
+        j = 1 if self.cur == 0 else 0
+        self.hv[j][:] = h[0]
+        np.matmul(self.w_cat, self.xv[j], out=self.gv[j])
+        self.cur = j
+        self.set_context(ctx)
 
-    def step(self, h: np.ndarray, events: np.ndarray,
-             ctx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        d = self.d
-        last = self.last
-        hv = h[0]
-        if last is not None and last[0] is h:
-            b = last[1]
-        else:
-            b = (hv @ self.w_h_t + self.b_h) * 0.5
-        a = self._input(events, ctx)
-        t = a[: 2 * d] + b[: 2 * d]
+    def set_context(self, ctx: np.ndarray) -> None:
+        if self.table_ctx is ctx:
+            return
+        self.table_ctx = ctx
+        if self.n_events <= self.MAX_EVENTS:
+            self.table = np.ascontiguousarray(
+                (self.patterns @ self.w_e + ctx[0]) * self.scale_in, dtype=np.float32)
+
+    def current(self, h: np.ndarray) -> bool:
+        return self.cur >= 0 and h is self.h[self.cur]
+
+    def row(self, events: np.ndarray) -> np.ndarray:
+        """The (scaled) input term of the event vector ``events`` ``[n]``."""
+        if self.table is not None:
+            if events.dtype != np.bool_:
+                events = events != 0
+            return self.table[self.code[events.tobytes()]]
+        a = self.a
+        np.matmul(np.asarray(events, np.float32), self.w_e, out=a)
+        a += self.table_ctx[0]
+        a *= self.scale_in
+        return a
+
+    def advance(self, a: np.ndarray) -> int:
+        """One step on the input row ``a``; returns the buffer now holding h' and its logits."""
+        i = self.cur
+        j = 1 - i
+        d2 = 2 * self.d
+        t, n, hn = self.t, self.n, self.hv[j]
+        np.add(a[:d2], self.b_rz[i], out=t)
         np.tanh(t, out=t)  # t = tanh(pre / 2): r = (1 + t_r) / 2, z = (1 + t_z) / 2
-        n = t[:d] + 1.0
-        n *= b[2 * d :]  # r * b_n (b_n pre-halved)
-        n += a[2 * d :]
+        np.add(self.t_r, 1.0, out=n)
+        n *= self.b_n[i]  # r * b_n (b_n pre-halved)
+        n += a[d2:]
         np.tanh(n, out=n)
-        x = np.empty(d + 1, np.float32)  # [h' | 1]
-        x[d] = 1.0
-        hn = x[:d]
-        np.subtract(hv, n, out=hn)
-        t_z = t[d:]
+        np.subtract(self.hv[i], n, out=hn)
+        t_z = self.t_z
         t_z += 1.0
         hn *= t_z
         hn *= 0.5
         hn += n  # h' = n + z (h - n)
-        g = self.w_cat @ x
-        k = self.k
-        y = np.empty(k + 1, np.float32)
-        np.maximum(g[:k], 0.0, out=y[:k])
-        y[k] = 1.0
-        logits = (self.w_2 @ y)[None]
-        h_new = hn[None]
-        h_new.flags.writeable = False
-        self.last = (h_new, g[k:])
-        return h_new, logits
+        np.matmul(self.w_cat, self.xv[j], out=self.gv[j])
+        np.maximum(self.dec[j], 0.0, out=self.yk)
+        np.matmul(self.w_2, self.y, out=self.lv[j])
+        self.cur = j
+        return j
+
+    def step(self, h: np.ndarray, events: np.ndarray,
+             ctx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if not self.current(h):
+            self.load(np.asarray(h, np.float32), ctx)
+        else:
+            self.set_context(ctx)
+        j = self.advance(self.row(np.asarray(events)[0]))
+        return self.h[j], self.logits[j]
+
+
+class _Hot:
+    """One robot's step, events -> (state index, task index), in the fewest Python calls: the
+    event row's table lookup, :meth:`_OneRobot.advance` and two argmaxes, BLAS pinned around
+    it (the engine's ``threads``)."""
+
+    __slots__ = ("one", "blas", "threads", "ls", "lt")
+
+    def __init__(self, one: _OneRobot, n_tasks: int, blas, threads: int) -> None:
+        self.one, self.blas, self.threads = one, blas, threads
+        self.ls = [lv[n_tasks:] for lv in one.lv]
+        self.lt = [lv[:n_tasks] for lv in one.lv]
+
+    def __call__(self, events: np.ndarray) -> tuple[int, int, int]:
+        """(buffer, state, task) after one step on the bool/0-1 vector ``events`` ``[n]``."""
+        one = self.one
+        blas = self.blas
+        if blas is None:
+            j = one.advance(one.row(events))
+        else:
+            prev = blas(self.threads)
+            try:
+                j = one.advance(one.row(events))
+            finally:
+                blas(prev)
+        return j, int(self.ls[j].argmax()), int(self.lt[j].argmax())
 
 
 def _f32(x: np.ndarray) -> np.ndarray:

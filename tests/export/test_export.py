@@ -59,7 +59,8 @@ def test_manifest_names_the_model_its_automata_and_every_file_by_hash(tiny_model
         assert sha256_bytes((tiny_bundle / name).read_bytes()) == digest
     assert m["content_hash"] == content_hash(m) == Bundle.load(tiny_bundle).hash
     assert m["parity"]["passed"] and {r["engine"] for r in m["parity"]["results"]} == {
-        "numpy", "onnx"}
+        "numpy", "onnx", "numpy/onnx"}  # each against torch, and numpy against the graphs
+    assert m["runtime"]["engine"] == "numpy" == Bundle.load(tiny_bundle).engine.name
 
 
 def _copy(bundle, tmp_path):

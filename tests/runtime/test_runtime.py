@@ -175,3 +175,34 @@ def test_blas_threads_sets_and_restores_the_thread_local_count():
         inside = fn(1)
     assert inside == 1
     assert fn(before) == before
+
+
+def test_one_robot_hot_path_equals_the_onnx_graphs_whatever_the_event_input(tiny_bundle):
+    """Bundle.step's numpy fast path for one robot (a table row per event vector, buffers
+    reused) decodes what onnxruntime decodes from the graphs, for bool arrays, 0/1 float
+    arrays, sets of names and lists; and the h it returned stays valid through the next step."""
+    rng = np.random.default_rng(3)
+    fast = Bundle.load(tiny_bundle, engine="numpy")
+    ref = Bundle.load(tiny_bundle, engine="onnx")
+    word = rng.random((40, len(fast.events))) < 0.4
+    for init in (None, "defend_tight"):
+        fast.reset(task="flag_defend", init=init)
+        ref.reset(task="flag_defend", init=init)
+        assert fast._hot is not None
+        prev = None
+        for t, v in enumerate(word):
+            kind = t % 4
+            arg = v if kind == 0 else v.astype(np.float32) if kind == 1 else \
+                {e for e, x in zip(fast.events, v, strict=True) if x} if kind == 2 else list(v)
+            if kind == 3:  # a list of bools takes the general path, then the fast one again
+                arg = np.asarray(arg)
+            got, want = fast.step(arg), ref.step(v)
+            assert (got.state, got.task, got.description) == (want.state, want.task,
+                                                                 want.description)
+            np.testing.assert_allclose(got.logits, want.logits, atol=1e-4)
+            np.testing.assert_allclose(fast.hidden, ref.hidden, atol=1e-5)
+            if prev is not None:  # the previous step's h was not overwritten by this step
+                np.testing.assert_array_equal(prev[0], prev[1])
+            prev = (fast.hidden, fast.hidden.copy())
+        with pytest.raises(ValueError):
+            fast.hidden[0, 0] = 1.0  # read-only
