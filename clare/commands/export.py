@@ -1,4 +1,4 @@
-"""``clare export MODEL_DIR -o BUNDLE [--parity-steps N] [--parity-depth D] [--force]``.
+"""``clare export MODEL_DIR [--policy POLICY_DIR] -o BUNDLE [--parity-steps N] [--force]``.
 
 Writes the distilled tracker of ``MODEL_DIR`` as a bundle that runs without torch
 (:mod:`clare.runtime`): its start step, event step and decode as ONNX graphs and a
@@ -8,7 +8,8 @@ Before writing, the graphs are checked against the torch model, both through onn
 through the runtime's numpy engine: every decoded state of ``--parity-steps`` random robot-steps
 and of every word up to ``--parity-depth`` must be identical, and the outputs within
 ``--tolerance``. Exit 0 when written, 1 when parity fails or the certificate is stale, 2 on bad
-usage. ``--policy`` is not built (docs/export.md).
+usage. ``--policy POLICY_DIR`` adds the learned policy's actor as ``policy_actor.onnx``, checked
+against the torch actor the same way (docs/export.md, *Policy*).
 """
 
 from __future__ import annotations
@@ -37,6 +38,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tolerance", type=float, default=1e-5,
                         help="largest output difference allowed (default 1e-5)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random walks")
+    parser.add_argument("--policy", metavar="POLICY_DIR",
+                        help="also export the learned policy of `clare train-policy` (its "
+                        "actor, parity checked against torch)")
     parser.add_argument("--no-certificate", action="store_true",
                         help="do not include MODEL_DIR/certificate.json")
     parser.add_argument("--force", action="store_true", help="replace BUNDLE if it exists")
@@ -58,8 +62,11 @@ def run(args: argparse.Namespace) -> int:
 
     config = ParityConfig(steps=args.parity_steps, length=args.parity_length,
                           depth=args.parity_depth, seed=args.seed, tolerance=args.tolerance)
+    if args.policy and not Path(args.policy).is_dir():
+        raise UsageError(f"{args.policy}: no such policy directory",
+                         hint="create one with `clare train-policy`")
     manifest = export(model_dir, args.output, config, force=args.force,
-                      use_certificate=not args.no_certificate)
+                      use_certificate=not args.no_certificate, policy_dir=args.policy)
     out = Path(args.output)
     if args.json:
         doc = {k: manifest[k] for k in ("content_hash", "files", "parity", "certificate_status",
@@ -74,5 +81,11 @@ def run(args: argparse.Namespace) -> int:
     print("parity with the torch model:")
     for r in manifest["parity"]["results"]:
         print(describe(r))
+    if manifest.get("policy"):
+        print("policy parity with the torch actor:")
+        for r in manifest["policy"]["parity"]:
+            print(f"  {'ok  ' if r['passed'] else 'FAIL'} {r['engine']:<6} {r['samples']:>8} "
+                  f"robot actions (teams of {r['robots']}), max |diff| action "
+                  f"{r['max_abs_action']:.1e}, scale {r['max_abs_scale']:.1e}")
     print(f"bundle hash: {manifest['content_hash']}")
     return 0

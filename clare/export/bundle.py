@@ -82,9 +82,53 @@ def _certificate(model_dir: Path) -> tuple[dict[str, Any] | None, str]:
     return cert, ("passed" if cert.get("passed") else "FAILED") + f" (model {weights})"
 
 
+POLICY_FILE = "policy_actor.onnx"
+
+
+def _policy(policy_dir: Path, manifest: dict[str, Any], tolerance: float,
+            seed: int) -> tuple[bytes, dict[str, Any]]:
+    """The policy's actor graph and its manifest entry, parity checked (ExportError if not)."""
+    from clare.export import policy_graph
+    from clare.policy.checkpoint import WEIGHTS
+    from clare.policy.learned import LearnedPolicy
+    from clare.runtime.policy import NumpyPolicy, OnnxPolicy
+
+    pol = LearnedPolicy.load(policy_dir)
+    cfg = pol.config.to_json()
+    if int(cfg["h_dim"]) != int(manifest["model"]["dim"]):
+        raise ExportError(f"{policy_dir}: the policy reads h of size {cfg['h_dim']}, the "
+                          f"tracker's is {manifest['model']['dim']}",
+                          hint="export the tracker the policy was trained with")
+    known = {a["hash"] for a in manifest["automata"]}
+    other = [t.get("name") for t in pol.meta.get("tasks", []) if t.get("hash") not in known]
+    if other:
+        raise ExportError(f"{policy_dir}: the policy was trained on tasks the tracker does not "
+                          f"track ({other})", hint="export the tracker the policy was "
+                          "trained with")
+    state = {k: v.detach().cpu().numpy() for k, v in pol.actor.state_dict().items()}
+    data = policy_graph.build(state, cfg, producer=f"clare {_versions()['clare']}")
+    results = policy_graph.check(pol.actor, [NumpyPolicy(data, cfg), OnnxPolicy(data)],
+                                 tolerance=tolerance, seed=seed)
+    if not all(r.passed for r in results):
+        raise ExportError("the exported policy disagrees with the torch actor:\n" + "\n".join(
+            f"  {r.engine}: max |diff| action {r.max_abs_action:.1e}, scale "
+            f"{r.max_abs_scale:.1e}" for r in results))
+    from clare.runtime.manifest import sha256_bytes as _sha
+
+    entry = {"graph": POLICY_FILE, "config": cfg, "source": str(policy_dir),
+             "weights": _sha((policy_dir / WEIGHTS).read_bytes()),
+             "scenario": pol.meta.get("scenario"), "tasks": pol.meta.get("tasks"),
+             "inputs": policy_graph.INPUTS, "outputs": policy_graph.OUTPUTS,
+             "action": "tanh(loc), the TanhNormal's location squashed into [-1, 1]",
+             "parity": [r.to_dict() for r in results]}
+    return data, entry
+
+
 def export(model_dir: str | Path, out: str | Path, parity: ParityConfig | None = None,
-           force: bool = False, use_certificate: bool = True) -> dict[str, Any]:
-    """Export ``model_dir`` to the bundle directory ``out``; returns the manifest."""
+           force: bool = False, use_certificate: bool = True,
+           policy_dir: str | Path | None = None) -> dict[str, Any]:
+    """Export ``model_dir`` (and the learned policy of ``policy_dir``) to the bundle directory
+    ``out``; returns the manifest."""
     parity = ParityConfig() if parity is None else parity
     from clare.distill.tracker import Tracker
     from clare.verify.certificate import model_hash
@@ -139,6 +183,10 @@ def export(model_dir: str | Path, out: str | Path, parity: ParityConfig | None =
     if not manifest["parity"]["passed"]:
         raise ExportError("the exported graphs disagree with the torch model:\n" +
                           "\n".join(describe(r) for r in results))
+    if policy_dir is not None:
+        data, manifest["policy"] = _policy(Path(policy_dir), manifest, parity.tolerance,
+                                           parity.seed)
+        files[POLICY_FILE] = data
     manifest["files"] = {name: sha256_bytes(data) for name, data in sorted(files.items())}
     manifest["content_hash"] = content_hash(manifest)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -13,15 +13,16 @@ robots in a sub-task, named by a state or by a sentence (thesis 4.5, h0 = E(sent
 are looked up in the bundle's cached embeddings; a sentence the bundle does not cache needs an
 encoder (``Bundle.load(..., encoder=...)``, anything with ``encode(list[str]) -> [N, d]``).
 
-``action`` is None: a bundle holds no policy yet (``clare export --policy`` is not built, see
-docs/export.md). The event step and the decode are one call, so a control tick costs one
-engine call.
+``action`` is None unless the bundle holds a policy (``clare export --policy``) and ``step`` is
+given the team's observations: ``bundle.step(events, obs=obs)``; :meth:`Bundle.act` runs the
+policy alone. The event step and the decode are one call, so a control tick costs one engine
+call (two with the policy).
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -73,6 +74,13 @@ class Bundle:
         self.engine = engines.make(engine, {k: files[v] for k, v in manifest["graphs"].items()},
                                    threads)
         self.encoder = encoder
+        #: the learned policy's actor (``clare export --policy``), or None
+        self.policy = None
+        if manifest.get("policy"):
+            from clare.runtime import policy as _policy
+
+            entry = manifest["policy"]
+            self.policy = _policy.make(engine, files[entry["graph"]], entry["config"], threads)
         self._index = {e: i for i, e in enumerate(self.events)}
         self._embeddings = {t: np.asarray(v, dtype=np.float32)
                             for t, v in manifest["embeddings"].items()}
@@ -204,9 +212,35 @@ class Bundle:
             v[i] = True
         return v
 
-    def step(self, events: Any) -> Step:
+    def act(self, obs: np.ndarray, h: np.ndarray | None = None) -> np.ndarray:
+        """The policy's actions ``[..., N, A]`` in [-1, 1] for observations ``[..., N, F]``
+        (one team, or ``[M, N, F]`` teams) and hidden states ``h`` (default: the robots' own,
+        :attr:`hidden`; when ``obs`` has more rows than there are robots, the bundle's robots
+        are its first rows and the other robots' h is 0; their actions are still returned)."""
+        if self.policy is None:
+            raise BundleError("this bundle holds no policy",
+                              hint="export one with `clare export MODEL --policy POLICY_DIR`")
+        obs = np.asarray(obs, np.float32)
+        if h is None:
+            h = self.hidden
+            if obs.ndim == 2 and obs.shape[0] > h.shape[0]:
+                pad = np.zeros((obs.shape[0], h.shape[1]), np.float32)
+                pad[: h.shape[0]] = h
+                h = pad
+        return self.policy.run(obs, h)[0]
+
+    def step(self, events: Any, obs: np.ndarray | None = None) -> Step:
         """Advance every robot by one event vector: a bool array ``[n]`` (one robot) or
-        ``[B, n]``, or a set of event names (one robot)."""
+        ``[B, n]``, or a set of event names (one robot). With ``obs`` (the team's observations
+        ``[N, F]``, the bundle's robots first) and a policy in the bundle, ``action`` holds the
+        bundle's robots' actions ``[B, A]`` (for one robot ``[A]``) from the new hidden state."""
+        out = self._step(events)
+        if obs is None:
+            return out
+        action = self.act(obs)[: self._h.shape[0]]
+        return replace(out, action=action[0] if self._single else action)
+
+    def _step(self, events: Any) -> Step:
         if self._hot is not None and type(events) is np.ndarray and events.shape == self._n1 \
                 and self._hot.one.current(self._h):
             return self._step_one(events)

@@ -1,0 +1,125 @@
+"""A bundle's policy graph (``clare export --policy``) at run time: onnxruntime or numpy.
+
+``run(obs [M, N, F] or [N, F], h [..., N, H]) -> (action, loc, scale)``, the actor of
+:mod:`clare.export.policy_graph` (``action = tanh(loc)``, in [-1, 1]^A). :class:`NumpyPolicy`
+computes it from the weights of the same ``.onnx`` file (:mod:`clare.runtime.onnx_weights`);
+both are checked against the torch actor at export.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from clare.errors import SerializationError
+from clare.runtime.onnx_weights import initializers
+
+
+def _as3(obs: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+    obs = np.ascontiguousarray(obs, dtype=np.float32)
+    h = np.ascontiguousarray(h, dtype=np.float32)
+    two = obs.ndim == 2
+    if two:
+        obs, h = obs[None], h[None]
+    if obs.ndim != 3 or h.shape[:2] != obs.shape[:2]:
+        raise SerializationError(f"policy inputs obs {obs.shape} and h {h.shape}: expected "
+                                 "[teams, robots, F] and [teams, robots, H] (or without teams)")
+    return obs, h, two
+
+
+class OnnxPolicy:
+    name = "onnx"
+
+    def __init__(self, data: bytes, threads: int = 1) -> None:
+        import onnxruntime as ort
+
+        so = ort.SessionOptions()
+        so.intra_op_num_threads = max(1, threads)
+        so.inter_op_num_threads = 1
+        so.log_severity_level = 3
+        try:
+            self._s = ort.InferenceSession(data, so, providers=["CPUExecutionProvider"])
+        except Exception as err:  # onnxruntime raises its own untyped errors
+            raise SerializationError(f"onnxruntime cannot load the policy graph: {err}") \
+                from None
+
+    def run(self, obs: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, ...]:
+        obs, h, two = _as3(obs, h)
+        out = self._s.run(None, {"obs": obs, "h": h})
+        return tuple(o[0] for o in out) if two else tuple(out)
+
+
+class NumpyPolicy:
+    """The actor in numpy, from the graph's weights (its layout: :func:`policy_graph.weights`)."""
+
+    name = "numpy"
+
+    def __init__(self, data: bytes, config: dict) -> None:
+        w = initializers(data)
+        self.cfg = config
+        self.encoder = self._layers(w, "encoder")
+        self.head = self._layers(w, "head")
+        self.gnn = bool(config["gnn"])
+        if self.gnn:
+            heads = int(config["heads"])
+            self.heads, self.c = heads, int(config["hidden"]) // heads
+            # W_l and W_r side by side: one product gives both
+            self.w_lr = np.ascontiguousarray(np.concatenate([w["gat_l_WT"], w["gat_r_WT"]], 1))
+            self.b_lr = np.concatenate([w["gat_l_b"], w["gat_r_b"]])
+            self.att = w["gat_att"]
+            self.bias = w["gat_bias"]
+        self.radius = np.float32(config["radius"])
+        self.a = int(config["action_dim"])
+        self.min_scale = np.float32(config["min_scale"])
+
+    @staticmethod
+    def _layers(w: dict[str, np.ndarray], name: str) -> list[tuple[np.ndarray, np.ndarray]]:
+        out = []
+        while f"{name}{len(out)}_WT" in w:
+            out.append((w[f"{name}{len(out)}_WT"], w[f"{name}{len(out)}_b"]))
+        if not out:
+            raise SerializationError(f"the policy graph has no {name} weights")
+        return out
+
+    def run(self, obs: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, ...]:
+        obs, h, two = _as3(obs, h)
+        x = obs
+        for wt, b in self.encoder:
+            x = x @ wt + b
+            np.tanh(x, out=x)  # between the layers, and tanh(encoder(obs)) after the last
+        parts = [x]
+        if self.gnn:
+            m, n = obs.shape[:2]
+            hc = self.heads * self.c
+            lr = x @ self.w_lr + self.b_lr
+            xl = lr[..., :hc].reshape(m, n, self.heads, self.c)
+            xr = lr[..., hc:].reshape(m, n, self.heads, self.c)
+            s = xr[:, :, None] + xl[:, None]  # [m, i, j, heads, c]
+            s = np.where(s > 0, s, np.float32(0.2) * s)
+            logits = (s * self.att).sum(-1)  # [m, i, j, heads]
+            pos = obs[..., :2]
+            dist = np.sqrt(((pos[:, :, None] - pos[:, None]) ** 2).sum(-1))
+            logits = np.where((dist <= self.radius)[..., None], logits, np.float32(-np.inf))
+            logits -= logits.max(2, keepdims=True)
+            alpha = np.exp(logits)
+            alpha /= alpha.sum(2, keepdims=True)
+            z = np.einsum("mijh,mjhc->mihc", alpha, xl).reshape(m, n, hc) + self.bias
+            parts.append(np.tanh(z))
+        parts.append(h)
+        y = np.concatenate(parts, -1)
+        last = len(self.head) - 1
+        for i, (wt, b) in enumerate(self.head):
+            y = y @ wt + b
+            if i < last:
+                np.tanh(y, out=y)
+        loc, raw = y[..., : self.a], y[..., self.a :]
+        scale = np.logaddexp(np.float32(0), raw) + self.min_scale  # softplus
+        out = (np.tanh(loc), loc, scale.astype(np.float32))
+        return tuple(o[0] for o in out) if two else out
+
+
+def make(kind: str, data: bytes, config: dict, threads: int = 1) -> OnnxPolicy | NumpyPolicy:
+    if kind == "onnx":
+        return OnnxPolicy(data, threads)
+    if kind == "numpy":
+        return NumpyPolicy(data, config)
+    raise SerializationError(f"unknown engine {kind!r}", hint="use 'onnx' or 'numpy'")

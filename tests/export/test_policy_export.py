@@ -1,0 +1,137 @@
+"""clare export --policy: a tiny random policy's actor exported, parity with torch, the runtime
+runs it (also without torch), mismatched policies refused."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from clare.cli import main
+from clare.export import ExportError, export
+from clare.runtime import Bundle
+
+NO_TORCH = """
+import importlib.abc, sys
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in ("torch", "sentence_transformers", "onnx", "transformers"):
+            raise ImportError("blocked: " + name)
+sys.meta_path.insert(0, Block())
+"""
+
+
+def _policy_dir(tmp_path, tiny_model, h_dim=32, gnn=True, seed=0):
+    from clare.distill.tracker import Tracker
+    from clare.policy.checkpoint import save_policy
+    from clare.policy.network import ActorNet, NetConfig
+    from clare.policy.ppo import _task_info
+
+    torch.manual_seed(seed)
+    automata = Tracker.load(tiny_model).automata()
+    cfg = NetConfig(obs_dim=9, h_dim=h_dim, hidden=16, heads=2, n_robots=3, gnn=gnn,
+                    radius=0.5)
+    actor = ActorNet(cfg)
+    weights = {f"actor.{k}": v for k, v in actor.state_dict().items()}
+    weights |= {f"htab.{k}": torch.randn(a.num_states, h_dim) for k, a in enumerate(automata)}
+    out = tmp_path / f"policy-{h_dim}-{gnn}"
+    save_policy(out, weights, {"scenario": "flag_return", "tasks": _task_info(automata),
+                               "net": cfg.to_json()})
+    return out, actor
+
+
+@pytest.fixture(scope="module")
+def policy_bundle(tiny_model, small_parity, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("policy")
+    pdir, actor = _policy_dir(tmp, tiny_model)
+    out = tmp / "bundle"
+    export(tiny_model, out, small_parity, policy_dir=pdir)
+    return out, actor
+
+
+def _team(rng, n, cfg):
+    obs = rng.standard_normal((n, cfg.obs_dim)).astype(np.float32)
+    obs[:, :2] = rng.uniform(-0.8, 0.8, (n, 2))
+    return obs
+
+
+@pytest.mark.parametrize("engine", ["numpy", "onnx"])
+def test_exported_policy_acts_as_the_torch_actor(policy_bundle, engine):
+    out, actor = policy_bundle
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["policy"]["graph"] in m["files"] and m["policy"]["config"]["gnn"] is True
+    assert all(r["passed"] and r["max_abs_action"] <= 1e-5 for r in m["policy"]["parity"])
+    assert {r["engine"] for r in m["policy"]["parity"]} == {"numpy", "onnx"}
+    b = Bundle.load(out, engine=engine)
+    rng = np.random.default_rng(0)
+    for n in (1, 3, 5):  # a team of n robots, some pairs outside the radius
+        b.reset(task="flag_return", batch=n)
+        obs = _team(rng, n, actor.cfg)
+        out_step = b.step(rng.random((n, len(b.events))) < 0.5, obs=obs)
+        with torch.no_grad():
+            loc, _ = actor(torch.as_tensor(obs)[None], torch.as_tensor(b.hidden.copy())[None])
+        want = torch.tanh(loc)[0].numpy()
+        assert out_step.action.shape == ((n, 3) if n > 1 else (3,))  # one robot: [A]
+        np.testing.assert_allclose(out_step.action.reshape(n, 3), want, atol=1e-5)
+        np.testing.assert_allclose(b.act(obs), want, atol=1e-5)
+
+
+def test_one_robot_step_with_the_team_observations(policy_bundle):
+    out, actor = policy_bundle
+    b = Bundle.load(out)
+    b.reset(task="flag_defend")
+    obs = _team(np.random.default_rng(1), 3, actor.cfg)  # this robot is row 0
+    state, _, action = b.step({"found_flag"}, obs=obs)
+    h = np.zeros((3, actor.cfg.h_dim), np.float32)
+    h[0] = b.hidden[0]
+    with torch.no_grad():
+        loc, _ = actor(torch.as_tensor(obs)[None], torch.as_tensor(h)[None])
+    assert state in b.states and action.shape == (3,)
+    np.testing.assert_allclose(action, torch.tanh(loc)[0, 0].numpy(), atol=1e-5)
+    assert b.step({"found_flag"}).action is None  # no observations, no action
+
+
+def test_policy_runs_in_a_process_without_torch(policy_bundle):
+    out, _ = policy_bundle
+    code = NO_TORCH + f"""
+import json, numpy as np
+from clare.runtime import Bundle
+res = {{}}
+for engine in ("numpy", "onnx"):
+    b = Bundle.load({str(out)!r}, engine=engine)
+    b.reset(task="flag_return", batch=2)
+    obs = np.zeros((2, 9), np.float32); obs[1, :2] = 0.3
+    res[engine] = b.step(np.zeros((2, len(b.events)), bool), obs=obs).action.tolist()
+res["torch"] = "torch" in sys.modules
+print(json.dumps(res))
+"""
+    got = json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True,
+                                    text=True, check=True).stdout)
+    assert got["torch"] is False
+    np.testing.assert_allclose(got["numpy"], got["onnx"], atol=1e-5)
+
+
+def test_a_policy_of_another_tracker_size_is_refused(tiny_model, small_parity, tmp_path):
+    pdir, _ = _policy_dir(tmp_path, tiny_model, h_dim=16)
+    with pytest.raises(ExportError, match="reads h of size 16"):
+        export(tiny_model, tmp_path / "b", small_parity, policy_dir=pdir)
+    assert not (tmp_path / "b").exists()
+
+
+def test_cli_exports_the_policy_and_an_altered_policy_graph_is_refused(
+        tiny_model, tmp_path, capsys):
+    pdir, _ = _policy_dir(tmp_path, tiny_model, gnn=False)
+    out = tmp_path / "bundle"
+    assert main(["export", str(tiny_model), "--policy", str(pdir), "-o", str(out),
+                 "--parity-steps", "200", "--parity-length", "20", "--parity-depth", "2"]) == 0
+    assert "policy parity with the torch actor:" in capsys.readouterr().out
+    graph = out / "policy_actor.onnx"
+    graph.write_bytes(graph.read_bytes()[:-1] + b"\0")
+    assert main(["verify", str(out)]) == 1
+    assert "policy_actor.onnx was altered after export" in capsys.readouterr().err
+    assert main(["export", str(tiny_model), "--policy", str(tmp_path / "none"), "-o",
+                 str(tmp_path / "x")]) == 2
