@@ -80,6 +80,74 @@ def latency(model: Path, bundle_dir: Path, steps: int, rounds: int, seed: int) -
     return {k: _median_us(v) for k, v in times.items()}
 
 
+def make_policy(model: Path, out: Path, obs_dim: int = 16, seed: int = 0) -> Path:
+    """A random-weight policy of the default architecture (NetConfig: hidden 128, 2 heads,
+    GATv2) for ``model``'s tasks: latency depends on the sizes, not on training."""
+    import torch
+
+    from clare.distill.tracker import Tracker
+    from clare.policy.checkpoint import save_policy
+    from clare.policy.network import ActorNet, NetConfig
+    from clare.policy.ppo import _task_info
+
+    torch.manual_seed(seed)
+    tracker = Tracker.load(model)
+    cfg = NetConfig(obs_dim=obs_dim, h_dim=int(tracker.net.config.dim))
+    actor = ActorNet(cfg)
+    weights = {f"actor.{k}": v for k, v in actor.state_dict().items()}
+    weights |= {f"htab.{k}": torch.zeros(a.num_states, cfg.h_dim)
+                for k, a in enumerate(tracker.automata())}
+    save_policy(out, weights, {"scenario": "flag_return", "tasks": _task_info(tracker.automata()),
+                               "net": cfg.to_json()})
+    return out
+
+
+def policy_latency(model: Path, bundle_dir: Path, policy_dir: Path, steps: int, rounds: int,
+                   seed: int) -> dict:
+    """One robot's tracker step + its action from a team of n_robots' observations."""
+    import torch
+
+    from clare.distill.tracker import Tracker
+    from clare.policy.learned import LearnedPolicy
+    from clare.runtime import Bundle
+    from clare.threads import torch_threads
+
+    tracker = Tracker.load(model)
+    actor = LearnedPolicy.load(policy_dir).actor
+    cfg = actor.cfg
+    task = tracker.automata()[0].task
+    bundles = {"numpy": Bundle.load(bundle_dir, engine="numpy"),
+               "onnx": Bundle.load(bundle_dir, engine="onnx"),
+               "numpy x2": Bundle.load(bundle_dir, engine="numpy", threads=2)}
+    rng = np.random.default_rng(seed)
+    words = rng.random((rounds, steps, len(tracker.events))) < 0.3
+    obs = rng.standard_normal((rounds, steps, cfg.n_robots, cfg.obs_dim)).astype(np.float32)
+    obs[..., :2] = rng.uniform(-1, 1, obs[..., :2].shape)
+    times: dict[str, list[float]] = {k: [] for k in ("torch", *bundles)}
+    with torch_threads(1), torch.no_grad():
+        for r in range(rounds):
+            for name in times:
+                out = times[name]
+                if name == "torch":
+                    tracker.reset(task)
+                    hs = torch.zeros(1, cfg.n_robots, cfg.h_dim)
+                    for v, o in zip(words[r], obs[r], strict=True):
+                        t0 = time.perf_counter()
+                        _, _, h = tracker.step(v[None])
+                        hs[0, 0] = h[0]
+                        loc, _ = actor(torch.as_tensor(o)[None], hs)
+                        torch.tanh(loc[0, 0]).numpy()
+                        out.append(time.perf_counter() - t0)
+                else:
+                    b = bundles[name]
+                    b.reset(task)
+                    for v, o in zip(words[r], obs[r], strict=True):
+                        t0 = time.perf_counter()
+                        _ = b.step(v, obs=o).action
+                        out.append(time.perf_counter() - t0)
+    return {k: _median_us(v) for k, v in times.items()}
+
+
 def throughput(model: Path, bundle_dir: Path, batches: list[int], steps: int,
                rounds: int) -> dict[int, dict[str, float]]:
     import torch
@@ -151,7 +219,16 @@ def main() -> None:
     p.add_argument("--batches", default="1,16,256,4096")
     p.add_argument("--batch-steps", type=int, default=20)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--policy-bundle", type=Path,
+                   help="a bundle of MODEL with a policy (clare export --policy): time tracker "
+                   "+ policy")
+    p.add_argument("--policy", type=Path, help="the policy directory of --policy-bundle")
+    p.add_argument("--make-policy", type=Path, metavar="DIR",
+                   help="write a random-weight policy of the default architecture and exit")
     args = p.parse_args()
+    if args.make_policy:
+        print(make_policy(args.model, args.make_policy))
+        return
 
     lat = latency(args.model, args.bundle, args.steps, args.rounds, args.seed)
     print(f"one robot, one step (events -> state name), median of "
@@ -160,6 +237,14 @@ def main() -> None:
         print(f"  {k:<10} {v:8.1f} us   torch / this = {lat['torch'] / v:5.2f}x")
     print(f"  (load average at the end: {' '.join(f'{x:.1f}' for x in os.getloadavg())}, "
           f"{os.cpu_count()} CPUs)")
+    if args.policy_bundle:
+        pol = policy_latency(args.model, args.policy_bundle, args.policy, args.steps,
+                             args.rounds, args.seed)
+        print(f"\none robot, tracker step + policy action (team of 3 robots' observations), "
+              f"median of {args.steps * args.rounds} steps per system:")
+        for k, v in pol.items():
+            print(f"  {k:<10} {v:8.1f} us   torch / this = {pol['torch'] / v:5.2f}x")
+        print(f"  (load average: {' '.join(f'{x:.1f}' for x in os.getloadavg())})")
     print("\nbatched robot-steps/s (batch / median step time):")
     print(f"  {'batch':>6} {'torch':>12} {'numpy':>12} {'onnx':>12} {'onnx/torch':>11} "
           f"{'numpy/torch':>12}")
