@@ -22,7 +22,7 @@ call (two with the policy).
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -80,7 +80,9 @@ class Bundle:
             from clare.runtime import policy as _policy
 
             entry = manifest["policy"]
-            self.policy = _policy.make(engine, files[entry["graph"]], entry["config"], threads)
+            # one thread: its products are small (a team's rows), and a second BLAS thread
+            # measured ~7 ms a step on a loaded 2-core machine (docs/benchmarks.md)
+            self.policy = _policy.make(engine, files[entry["graph"]], entry["config"], 1)
         self._index = {e: i for i, e in enumerate(self.events)}
         self._embeddings = {t: np.asarray(v, dtype=np.float32)
                             for t, v in manifest["embeddings"].items()}
@@ -100,6 +102,7 @@ class Bundle:
         self._hot: engines._Hot | None = None  # the numpy engine's one-robot path, after reset
         self._desc0: list[str] = []
         self._n1 = (len(self.events),)
+        self._pad: np.ndarray | None = None  # h of a team whose other robots are not ours
 
     @classmethod
     def load(cls, path: str | Path, engine: str | None = None, threads: int = 1,
@@ -224,10 +227,12 @@ class Bundle:
         if h is None:
             h = self.hidden
             if obs.ndim == 2 and obs.shape[0] > h.shape[0]:
-                pad = np.zeros((obs.shape[0], h.shape[1]), np.float32)
+                pad = self._pad
+                if pad is None or pad.shape[0] != obs.shape[0]:
+                    pad = self._pad = np.zeros((obs.shape[0], h.shape[1]), np.float32)
                 pad[: h.shape[0]] = h
                 h = pad
-        return self.policy.run(obs, h)[0]
+        return self.policy.run(obs, np.asarray(h, np.float32))[0]
 
     def step(self, events: Any, obs: np.ndarray | None = None) -> Step:
         """Advance every robot by one event vector: a bool array ``[n]`` (one robot) or
@@ -238,7 +243,8 @@ class Bundle:
         if obs is None:
             return out
         action = self.act(obs)[: self._h.shape[0]]
-        return replace(out, action=action[0] if self._single else action)
+        return Step(out.state, out.description, action[0] if self._single else action,
+                    out.index, out.task, out.logits)
 
     def _step(self, events: Any) -> Step:
         if self._hot is not None and type(events) is np.ndarray and events.shape == self._n1 \

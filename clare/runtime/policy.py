@@ -53,7 +53,10 @@ class NumpyPolicy:
 
     name = "numpy"
 
-    def __init__(self, data: bytes, config: dict) -> None:
+    def __init__(self, data: bytes, config: dict, threads: int = 1) -> None:
+        from clare.runtime.blas import _set_local
+
+        self._blas, self.threads = _set_local(), max(1, threads)
         w = initializers(data)
         self.cfg = config
         self.encoder = self._layers(w, "encoder")
@@ -80,7 +83,63 @@ class NumpyPolicy:
             raise SerializationError(f"the policy graph has no {name} weights")
         return out
 
+    def _team(self, obs: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, ...]:
+        """One team ``[N, F]``: the same arithmetic in fewer numpy calls (no einsum; the heads'
+        weighted sums as one batched product)."""
+        x = obs
+        for wt, b in self.encoder:
+            x = x @ wt
+            x += b
+            np.tanh(x, out=x)
+        parts = [x]
+        if self.gnn:
+            n = len(obs)
+            hc, heads, c = self.heads * self.c, self.heads, self.c
+            lr = x @ self.w_lr
+            lr += self.b_lr
+            xl = lr[:, :hc].reshape(n, heads, c)
+            s = lr[:, None, hc:].reshape(n, 1, heads, c) + xl[None]  # [i, j, heads, c]
+            s = np.maximum(s, s * np.float32(0.2))  # LeakyReLU 0.2
+            logits = (s * self.att).sum(-1)  # [i, j, heads]
+            d = obs[:, None, :2] - obs[None, :, :2]
+            far = np.sqrt((d * d).sum(-1)) > self.radius
+            logits[far] = -np.inf
+            logits -= logits.max(1, keepdims=True)
+            np.exp(logits, out=logits)
+            logits /= logits.sum(1, keepdims=True)
+            z = np.matmul(logits.transpose(2, 0, 1), xl.transpose(1, 0, 2))  # [heads, i, c]
+            z = z.transpose(1, 0, 2).reshape(n, hc)
+            z += self.bias
+            parts.append(np.tanh(z, out=z))
+        parts.append(h)
+        y = np.concatenate(parts, -1)
+        last = len(self.head) - 1
+        for i, (wt, b) in enumerate(self.head):
+            y = y @ wt
+            y += b
+            if i < last:
+                np.tanh(y, out=y)
+        loc, raw = y[:, : self.a], y[:, self.a :]
+        scale = np.logaddexp(np.float32(0), raw)
+        scale += self.min_scale
+        return np.tanh(loc), loc, scale
+
     def run(self, obs: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(action, loc, scale); numpy's BLAS on ``threads`` threads within, as in the
+        tracker's engine (OpenBLAS switching thread counts between the two costs milliseconds)."""
+        blas = self._blas
+        if blas is None:
+            return self._run(obs, h)
+        prev = blas(self.threads)
+        try:
+            return self._run(obs, h)
+        finally:
+            blas(prev)
+
+    def _run(self, obs: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, ...]:
+        if obs.ndim == 2 and h.ndim == 2 and obs.dtype == np.float32 and \
+                h.dtype == np.float32 and len(obs) == len(h):
+            return self._team(obs, h)
         obs, h, two = _as3(obs, h)
         x = obs
         for wt, b in self.encoder:
@@ -121,5 +180,5 @@ def make(kind: str, data: bytes, config: dict, threads: int = 1) -> OnnxPolicy |
     if kind == "onnx":
         return OnnxPolicy(data, threads)
     if kind == "numpy":
-        return NumpyPolicy(data, config)
+        return NumpyPolicy(data, config, threads)
     raise SerializationError(f"unknown engine {kind!r}", hint="use 'onnx' or 'numpy'")
