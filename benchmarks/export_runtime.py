@@ -148,6 +148,43 @@ def policy_latency(model: Path, bundle_dir: Path, policy_dir: Path, steps: int, 
     return {k: _median_us(v) for k, v in times.items()}
 
 
+def _med(f, args) -> float:
+    ts = []
+    for a in args:
+        t0 = time.perf_counter()
+        f(a)
+        ts.append(time.perf_counter() - t0)
+    return _median_us(ts)
+
+
+def _profile(bundle_dir: Path, threads: int, n: int) -> dict[str, float]:
+    from clare.runtime import Bundle, Step
+
+    b = Bundle.load(bundle_dir, engine="numpy", threads=threads)
+    b.reset(task=b.tasks[0])
+    ev = np.random.default_rng(0).random((n, len(b.events))) < 0.3
+    hot = b._hot
+    one = hot.one
+    row = one.row(ev[0])
+    r = {"Bundle.step": _med(b.step, ev), "engine step (row, GRU, decode, argmax)": _med(hot, ev)}
+    prev = hot.blas(threads) if hot.blas else None
+    r["GRU + decode (advance)"] = _med(lambda v: one.advance(row), ev)
+    r["[W_1; W_h/2] product"] = _med(lambda v: np.matmul(one.w_cat, one.xv[0], out=one.gv[0]),
+                                     ev)
+    r["W_2 product"] = _med(lambda v: np.matmul(one.w_2, one.y, out=one.lv[0]), ev)
+    r["one ufunc (tanh, 2d)"] = _med(lambda v: np.tanh(one.t, out=one.t), ev)
+    if hot.blas:
+        hot.blas(prev)
+    r["event row lookup"] = _med(one.row, ev)
+    r["Step(...)"] = _med(lambda v: Step("a", "b", None, 1, "t", None), ev)
+    return r
+
+
+def profile(bundle_dir: Path, n: int = 5000) -> dict[int, dict[str, float]]:
+    """Where one robot's step goes on the numpy engine, per BLAS thread count (medians, us)."""
+    return {th: _profile(bundle_dir, th, n) for th in (1, 2)}
+
+
 def throughput(model: Path, bundle_dir: Path, batches: list[int], steps: int,
                rounds: int) -> dict[int, dict[str, float]]:
     import torch
@@ -223,11 +260,20 @@ def main() -> None:
                    help="a bundle of MODEL with a policy (clare export --policy): time tracker "
                    "+ policy")
     p.add_argument("--policy", type=Path, help="the policy directory of --policy-bundle")
+    p.add_argument("--profile", action="store_true",
+                   help="only profile one robot's step on the numpy engine, then exit")
     p.add_argument("--make-policy", type=Path, metavar="DIR",
                    help="write a random-weight policy of the default architecture and exit")
     args = p.parse_args()
     if args.make_policy:
         print(make_policy(args.model, args.make_policy))
+        return
+    if args.profile:
+        prof = profile(args.bundle)
+        print(f"{'one robot, numpy engine (median us)':<42} {'1 thread':>10} {'2 threads':>10}")
+        for k in prof[1]:
+            print(f"  {k:<40} {prof[1][k]:10.2f} {prof[2][k]:10.2f}")
+        print(f"  (load average: {' '.join(f'{x:.1f}' for x in os.getloadavg())})")
         return
 
     lat = latency(args.model, args.bundle, args.steps, args.rounds, args.seed)
