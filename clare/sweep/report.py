@@ -145,7 +145,11 @@ def plot(rows: list[dict[str, Any]], path: Path, max_panels: int = 6) -> list[st
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cols = _numeric(rows)[:max_panels]
+    per_stage: dict[str, list[str]] = {}
+    for col in _numeric(rows):
+        per_stage.setdefault(col.split(".")[0], []).append(col)
+    take = max(1, max_panels // max(1, len(per_stage)))  # every stage gets panels
+    cols = [c for cs in per_stage.values() for c in cs[:take]][:max_panels]
     if not cols:
         return []
     groups = list(dict.fromkeys((r["family"], r["setting"]) for r in rows))
