@@ -13,9 +13,10 @@ robots in a sub-task, named by a state or by a sentence (thesis 4.5, h0 = E(sent
 are looked up in the bundle's cached embeddings; a sentence the bundle does not cache needs an
 encoder (``Bundle.load(..., encoder=...)``, anything with ``encode(list[str]) -> [N, d]``).
 
-``action`` is None: a bundle holds no policy yet (``clare export --policy`` is not built, see
-docs/export.md). The event step and the decode are one call, so a control tick costs one
-engine call.
+``action`` is None unless the bundle holds a policy (``clare export --policy``) and ``step`` is
+given the team's observations: ``bundle.step(events, obs=obs)``; :meth:`Bundle.act` runs the
+policy alone. The event step and the decode are one call, so a control tick costs one engine
+call (two with the policy).
 """
 
 from __future__ import annotations
@@ -53,11 +54,15 @@ class Step:
 
 
 class Bundle:
-    """An exported tracker (module docstring). ``engine``: ``"numpy"`` (default; fastest for
-    a few robots) or ``"onnx"`` (onnxruntime; for large batches)."""
+    """An exported tracker (module docstring). ``engine``: ``"numpy"`` (the manifest's default;
+    fastest for a few robots) or ``"onnx"`` (onnxruntime; for large batches). ``threads``: BLAS
+    (numpy) or intra-op (onnxruntime) threads; 2 halves one robot's step on a CPU whose
+    per-core L2 cache is smaller than the tracker's weights (docs/export.md, *Latency*)."""
 
     def __init__(self, root: Path, manifest: dict[str, Any], files: dict[str, bytes],
-                 engine: str = "numpy", threads: int = 1, encoder: Any = None) -> None:
+                 engine: str | None = None, threads: int = 1, encoder: Any = None) -> None:
+        if engine is None:  # the manifest's (bundles before it was recorded: numpy)
+            engine = manifest.get("runtime", {}).get("engine", "numpy")
         self.root = root
         self.manifest = manifest
         self.hash: str = manifest["content_hash"]
@@ -69,6 +74,15 @@ class Bundle:
         self.engine = engines.make(engine, {k: files[v] for k, v in manifest["graphs"].items()},
                                    threads)
         self.encoder = encoder
+        #: the learned policy's actor (``clare export --policy``), or None
+        self.policy = None
+        if manifest.get("policy"):
+            from clare.runtime import policy as _policy
+
+            entry = manifest["policy"]
+            # one thread: its products are small (a team's rows), and a second BLAS thread
+            # measured ~7 ms a step on a loaded 2-core machine (docs/benchmarks.md)
+            self.policy = _policy.make(engine, files[entry["graph"]], entry["config"], 1)
         self._index = {e: i for i, e in enumerate(self.events)}
         self._embeddings = {t: np.asarray(v, dtype=np.float32)
                             for t, v in manifest["embeddings"].items()}
@@ -85,11 +99,16 @@ class Bundle:
         self._ctx: np.ndarray | None = None
         self._task: np.ndarray | None = None
         self._single = True
+        self._hot: engines._Hot | None = None  # the numpy engine's one-robot path, after reset
+        self._desc0: list[str] = []
+        self._n1 = (len(self.events),)
+        self._pad: np.ndarray | None = None  # h of a team whose other robots are not ours
 
     @classmethod
-    def load(cls, path: str | Path, engine: str = "numpy", threads: int = 1,
+    def load(cls, path: str | Path, engine: str | None = None, threads: int = 1,
              encoder: Any = None) -> Bundle:
-        """Read ``path`` (every file checked against the manifest's hashes)."""
+        """Read ``path`` (every file checked against the manifest's hashes); ``engine`` None:
+        the one the manifest names (``runtime.engine``, ``numpy``)."""
         root = Path(path)
         manifest, files = read(root)
         return cls(root, manifest, files, engine, threads, encoder)
@@ -168,6 +187,10 @@ class Bundle:
         self._task = np.asarray([decoded_task[r] if (j := idx[r if len(idx) > 1 else 0]) is None
                                  else j for r in range(rows)], dtype=np.int64)
         self._single = rows == 1 and batch == 1
+        self._hot = None
+        if self._single and isinstance(self.engine, engines.NumpyEngine):
+            self._hot = self.engine.one_robot(h, ctx, self._nt)
+            self._desc0 = self._desc[int(self._task[0])]
         return self._result(logits)
 
     @property
@@ -176,7 +199,8 @@ class Bundle:
 
     @property
     def hidden(self) -> np.ndarray:
-        """The robots' hidden states ``[B, d]`` (read-only)."""
+        """The robots' hidden states ``[B, d]`` (read-only; for one robot on the numpy engine a
+        view that stays valid through the next step: copy it to keep it)."""
         if self._h is None:
             raise BundleError("call reset(...) first")
         return self._h
@@ -191,14 +215,50 @@ class Bundle:
             v[i] = True
         return v
 
-    def step(self, events: Any) -> Step:
+    def act(self, obs: np.ndarray, h: np.ndarray | None = None) -> np.ndarray:
+        """The policy's actions ``[..., N, A]`` in [-1, 1] for observations ``[..., N, F]``
+        (one team, or ``[M, N, F]`` teams) and hidden states ``h`` (default: the robots' own,
+        :attr:`hidden`; when ``obs`` has more rows than there are robots, the bundle's robots
+        are its first rows and the other robots' h is 0; their actions are still returned)."""
+        if self.policy is None:
+            raise BundleError("this bundle holds no policy",
+                              hint="export one with `clare export MODEL --policy POLICY_DIR`")
+        obs = np.asarray(obs, np.float32)
+        if h is None:
+            h = self.hidden
+            if obs.ndim == 2 and obs.shape[0] > h.shape[0]:
+                pad = self._pad
+                if pad is None or pad.shape[0] != obs.shape[0]:
+                    pad = self._pad = np.zeros((obs.shape[0], h.shape[1]), np.float32)
+                pad[: h.shape[0]] = h
+                h = pad
+        return self.policy.run(obs, np.asarray(h, np.float32))[0]
+
+    def step(self, events: Any, obs: np.ndarray | None = None) -> Step:
         """Advance every robot by one event vector: a bool array ``[n]`` (one robot) or
-        ``[B, n]``, or a set of event names (one robot)."""
+        ``[B, n]``, or a set of event names (one robot). With ``obs`` (the team's observations
+        ``[N, F]``, the bundle's robots first) and a policy in the bundle, ``action`` holds the
+        bundle's robots' actions ``[B, A]`` (for one robot ``[A]``) from the new hidden state."""
+        out = self._step(events)
+        if obs is None:
+            return out
+        action = self.act(obs)[: self._h.shape[0]]
+        return Step(out.state, out.description, action[0] if self._single else action,
+                    out.index, out.task, out.logits)
+
+    def _step(self, events: Any) -> Step:
+        if self._hot is not None and type(events) is np.ndarray and events.shape == self._n1 \
+                and self._hot.one.current(self._h):
+            return self._step_one(events)
         if self._h is None:
             raise BundleError("call reset(...) before step(events)")
         if not isinstance(events, np.ndarray):
             events = self.vector(events) if isinstance(events, set | frozenset | list | tuple) \
                 and all(isinstance(e, str) for e in events) else np.asarray(events)
+        if self._hot is not None and events.shape == self._n1 and events.dtype != object:
+            if not self._hot.one.current(self._h):
+                self._hot = self.engine.one_robot(self._h, self._ctx, self._nt)
+            return self._step_one(events)
         if events.ndim == 1:
             events = events.reshape(1, -1)
         if events.shape != (self._h.shape[0], len(self.events)):
@@ -207,6 +267,15 @@ class Bundle:
                               f"{list(self.events)}")
         self._h, logits = self.engine.step(self._h, events.astype(np.float32), self._ctx)
         return self._result(logits)
+
+    def _step_one(self, events: np.ndarray) -> Step:
+        """The numpy engine's hot path for one robot (same arithmetic as its batch-of-one step,
+        checked by the same parity tests)."""
+        hot = self._hot
+        j, s, t = hot(events)
+        one = hot.one
+        self._h = one.h[j]
+        return Step(self.states[s], self._desc0[s], None, s, self.tasks[t], one.logits[j])
 
     def _result(self, logits: np.ndarray) -> Step:
         nt = self._nt
