@@ -10,8 +10,11 @@ the same episodes and seeds, and writes a JSON of every rate plus the grouped ba
         --json docs/policy_fig4_14.json --plot docs/img/policy_fig4_14.png
 
 ``--dfa NAME`` also runs policy NAME with the exact DFA in place of the tracker (its h is then
-the canonical hidden state of the robot's DFA state). Train the policies first (the commands are
-in docs/benchmarks.md); this script only loads them.
+the canonical hidden state of the robot's DFA state). A ``--policy`` directory that holds no
+policy yet is trained first when ``--train-frames N`` is given (``clare train-policy`` with the
+same PPO and network and N frames: NAME ``vanilla`` or ``shaped`` trains that single-stage
+baseline, any other name the tracker-conditioned sub-task policy); otherwise the script only
+loads the directories.
 """
 
 from __future__ import annotations
@@ -25,6 +28,23 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 COLOURS = ("red", "green", "blue", "purple")
 STAGES = ("correct_flag_found", "flag_on_switch", "team_at_goals")
+
+
+def train_missing(dirs: dict[str, str], tracker_dir: str, frames: int, seed: int) -> None:
+    """Train every directory of ``dirs`` that holds no policy (module docstring)."""
+    from clare.cli import main as clare_main
+
+    tasks = [str(ROOT / "examples" / "tasks" / f"four_flags_{c}.clare") for c in COLOURS]
+    for name, d in dirs.items():
+        if (Path(d) / "policy.json").is_file():
+            continue
+        argv = ["train-policy", "four_flags", "--task", *tasks, "--tracker", tracker_dir,
+                "-o", d, "--frames", str(frames), "--seed", str(seed)]
+        if name in ("vanilla", "shaped"):
+            argv += ["--baseline", name]
+        print(f"training {name} into {d}: clare {' '.join(argv)}", flush=True)
+        if clare_main(argv) != 0:
+            raise SystemExit(f"training {name} failed")
 
 
 def evaluate(policy_dir: str, tracker, episodes: int, batch: int, use_dfa: bool,
@@ -95,11 +115,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=1000)
     p.add_argument("--json", default="docs/policy_fig4_14.json")
     p.add_argument("--plot", default="docs/img/policy_fig4_14.png")
+    p.add_argument("--train-frames", type=int, default=None, metavar="N",
+                   help="train the --policy directories that hold no policy, N frames each")
+    p.add_argument("--train-seed", type=int, default=0)
     args = p.parse_args(argv)
     from clare.policy.tracking import load_tracker
 
     tracker = load_tracker(args.tracker)
     dirs = dict(item.split("=", 1) for item in args.policy)
+    if args.train_frames:
+        train_missing(dirs, args.tracker, args.train_frames, args.train_seed)
     results: dict[str, dict] = {}
     for name, d in ({} if args.dfa_only else dirs).items():
         print(f"{name} ({d}), tracker:", flush=True)

@@ -2,7 +2,8 @@
 
 :class:`LearnedPolicy` loads a ``clare train-policy`` directory (:mod:`clare.policy.checkpoint`)
 and maps (observations (B, N, F), hidden states (B, N, H)) to deterministic actions: the
-TanhNormal's location squashed, tanh(loc) in [-1, 1]^3.
+TanhNormal's location squashed, tanh(loc) in [-1, 1]^3, its grip as the scenario receives it
+(:func:`~clare.policy.network.env_action`).
 
 :class:`LearnedSkills` has the interface of :class:`~clare.policy.skills.OracleSkills`
 (``act(states)``): each robot's h is the distilled tracker's current hidden state when the
@@ -19,7 +20,7 @@ import torch
 
 from clare.errors import SerializationError, SimulationError
 from clare.policy.checkpoint import WEIGHTS, load_into, load_policy
-from clare.policy.network import ActorNet, NetConfig
+from clare.policy.network import ActorNet, NetConfig, env_action
 
 
 class LearnedPolicy:
@@ -38,7 +39,8 @@ class LearnedPolicy:
         weights, meta = load_policy(directory)
         path = directory / WEIGHTS
         try:
-            cfg = NetConfig(**meta["net"])
+            # a checkpoint written before NetConfig.grip existed sent the raw grip
+            cfg = NetConfig(**{"grip": "box", **meta["net"]})
         except (KeyError, TypeError) as err:
             raise SerializationError(f"{directory / 'policy.json'}: bad network config ({err})") \
                 from None
@@ -72,7 +74,7 @@ class LearnedPolicy:
     @torch.no_grad()
     def act(self, obs: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
         loc, _scale = self.actor(obs, h)
-        return torch.tanh(loc)
+        return env_action(torch.tanh(loc), self.actor.cfg)
 
 
 class LearnedSkills:

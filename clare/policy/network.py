@@ -10,6 +10,18 @@ Actor, per robot i:
 4. an MLP head to the location and scale of a TanhNormal over (force x, force y, grip) in
    [-1, 1]^3.
 
+The grip (``NetConfig.grip``). The scenarios' rule is three-zone (grip > 0.5 picks up or keeps
+holding, < -0.5 releases, between keeps the state; :mod:`clare.policy.scenarios.base`), and any
+release away from the drop zone resets the flag. A TanhNormal whose grip location starts at 0
+(scale 0.69) samples grip > 0.5 in 21% of steps and < -0.5 in another 21%, so a carried flag
+survives a 25-step carry with probability 0.79^25 = 0.3%: every exploratory carry ends in a drop
+and its regress penalty, and the policy learns to stay out of the pick-up zone (after 516k
+frames the deterministic grip sat at 0.19-0.49 and no flag was ever delivered). With
+``grip="sign"`` (default) the policy's grip is a *hold* intent thresholded at 0 and sent to the
+scenario as +1 / -1 (:func:`env_action`), and the grip location's bias starts at ``grip_bias``
+(1.5: P(release) = 1.5% a step at the initial scale), so a robot holds what it touches until
+it learns where to let go. ``grip="box"``: the raw value (checkpoints written before this).
+
 Critic: centralised (MAPPO: every robot's value reads all robots' observations and h) or
 decentralised (IPPO: its own only). Both are TorchRL TensorDict modules over the group
 ``robot``: keys ``("robot", "observation")``, ``("robot", "h")`` -> ``("robot", "loc")``,
@@ -43,10 +55,14 @@ class NetConfig:
     critic_hidden: int = 256
     n_robots: int = 3
     min_scale: float = 1e-3
+    grip: str = "sign"  # "sign": hold intent thresholded at 0 (module docstring) | "box": raw
+    grip_bias: float = 1.5  # initial location of the grip dimension ("sign" only)
 
     def __post_init__(self) -> None:
         if self.critic not in ("mappo", "ippo"):
             raise SimulationError(f"critic must be 'mappo' or 'ippo', got {self.critic!r}")
+        if self.grip not in ("sign", "box"):
+            raise SimulationError(f"grip must be 'sign' or 'box', got {self.grip!r}")
         if self.hidden % self.heads:
             raise SimulationError(f"hidden ({self.hidden}) must divide by heads ({self.heads})")
 
@@ -62,6 +78,16 @@ def radius_graph(pos: torch.Tensor, radius: float) -> torch.Tensor:
     adj = adj | torch.eye(n, dtype=torch.bool, device=pos.device)
     env, i, j = adj.nonzero(as_tuple=True)
     return torch.stack([env * n + j, env * n + i])
+
+
+def env_action(action: torch.Tensor, cfg: NetConfig) -> torch.Tensor:
+    """The command the scenario receives for a policy action (..., 3) in [-1, 1]: with
+    ``grip="sign"`` the grip becomes +1 (grip / hold) where it is > 0, else -1 (release);
+    the force is unchanged. Log-probabilities stay those of the sampled ``action``."""
+    if cfg.grip == "box" or action.shape[-1] < 3:
+        return action
+    grip = torch.where(action[..., 2:3] > 0, 1.0, -1.0).to(action.dtype)
+    return torch.cat([action[..., :2], grip, action[..., 3:]], dim=-1)
 
 
 def _mlp(sizes: list[int], act=nn.Tanh) -> nn.Sequential:
@@ -85,6 +111,9 @@ class ActorNet(nn.Module):
             if cfg.gnn else None
         head_in = d + (d if cfg.gnn else 0) + cfg.h_dim
         self.head = _mlp([head_in, d, d, 2 * cfg.action_dim])
+        if cfg.grip == "sign" and cfg.action_dim >= 3:
+            with torch.no_grad():
+                self.head[-1].bias[2] = cfg.grip_bias
 
     def forward(self, obs: torch.Tensor, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         lead = obs.shape[:-2]

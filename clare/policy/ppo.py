@@ -42,7 +42,7 @@ from clare.policy.checkpoint import (
     load_train_state,
     save_policy,
 )
-from clare.policy.network import GROUP, NetConfig, build
+from clare.policy.network import GROUP, NetConfig, build, env_action
 from clare.policy.rewards import RewardConfig
 from clare.policy.rl_env import EnvConfig, SubtaskEnv
 
@@ -208,7 +208,7 @@ class Trainer:
                         "the policy produced a non-finite action (NaN guard): training "
                         "stopped before it reached the simulator",
                         hint="lower the learning rate or resume from the last checkpoint")
-                nxt = self.env.step(action)
+                nxt = self.env.step(env_action(action, self.net_cfg))
                 done = nxt["terminated"] | nxt["truncated"]
                 ended += int(done.sum())
                 succeeded += int(nxt["success"].sum())

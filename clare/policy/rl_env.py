@@ -239,6 +239,26 @@ class SubtaskEnv:
         return {"observation": torch.cat([self._obs(w) for w in self.worlds]),
                 "h": torch.cat([w.h for w in self.worlds])}
 
+    def _advance_tracker(self, events: list[torch.Tensor]) -> None:
+        """Step every world's tracker h on its (envs, robots, scenario events) vectors."""
+        b, n = self.cfg.n_envs, self.n_robots
+        if not hasattr(self, "_fam"):  # column maps and per-row contexts, built once
+            self._fam = []
+            for w in self.worlds:
+                ok = torch.as_tensor(w.fam_cols >= 0, device=self.device)
+                cols = torch.as_tensor(np.maximum(w.fam_cols, 0), device=self.device)
+                self._fam.append((ok, cols[ok]))
+            self._ctx = torch.cat([w.ctx.expand(b * n, -1) for w in self.worlds]).contiguous()
+        fam = torch.zeros(len(self.worlds), b, n, len(self.tracker.events), device=self.device)
+        for k, ev in enumerate(events):
+            ok, cols = self._fam[k]
+            fam[k][..., ok] = ev[..., cols].float()
+        flat_h = torch.cat([w.h.reshape(b * n, -1) for w in self.worlds])
+        h = self.tracker.advance(flat_h.cpu(), fam.reshape(-1, fam.shape[-1]).cpu(), self._ctx)
+        h = h.to(self.device).reshape(len(self.worlds), b, n, -1)
+        for k, w in enumerate(self.worlds):
+            w.h = h[k]
+
     def step(self, actions: torch.Tensor) -> dict[str, torch.Tensor]:
         """``actions`` (worlds, robots, 3) in [-1, 1]."""
         if not bool(torch.isfinite(actions).all()):
@@ -246,24 +266,21 @@ class SubtaskEnv:
                                   "to step the simulator")
         b = self.cfg.n_envs
         rewards, terms, truncs, succ, finals, finals_h = [], [], [], [], [], []
+        # pass 1: every world steps, its team events and DFAs follow
+        stepped = []
         for k, w in enumerate(self.worlds):
             a = actions[k * b:(k + 1) * b]
             w.env.step([a[:, i] for i in range(self.n_robots)])
+            pos = w.sc.robot_pos()
+            ev = w.team(w.sc.events(), pos)
+            stepped.append((a, pos, ev, w.q, w.dfa_step(ev)))
+        # the tracker steps every robot of every world in one batched call (one context row
+        # per robot: the worlds run different tasks)
+        if self.tracker is not None and self.cfg.conditioning == "tracker":
+            self._advance_tracker([s[2] for s in stepped])
+        for k, w in enumerate(self.worlds):
             sc = w.sc
-            pos = sc.robot_pos()
-            ev = w.team(sc.events(), pos)
-            q_prev = w.q
-            q_now = w.dfa_step(ev)
-            if self.tracker is not None and self.cfg.conditioning == "tracker":
-                fam = torch.zeros(b, self.n_robots, len(self.tracker.events),
-                                  device=self.device)
-                ok = torch.as_tensor(w.fam_cols >= 0, device=self.device)
-                cols = torch.as_tensor(np.maximum(w.fam_cols, 0), device=self.device)
-                fam[..., ok] = ev[..., cols[ok]].float()
-                flat_h = w.h.reshape(b * self.n_robots, -1)
-                flat_ev = fam.reshape(b * self.n_robots, -1)
-                w.h = self.tracker.advance(flat_h.cpu(), flat_ev.cpu(), w.ctx).to(
-                    self.device).reshape(b, self.n_robots, -1)
+            a, pos, ev, q_prev, q_now = stepped[k]
             cost_now = (subtask_costs(sc, w.names, w.which) if self._shaped_by_segment()
                         else None)
             w.q = q_now

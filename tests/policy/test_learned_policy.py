@@ -15,7 +15,7 @@ from handmade import TASKS, task
 from clare.cli import main
 from clare.errors import SerializationError, SimulationError
 from clare.policy.learned import LearnedPolicy
-from clare.policy.network import NetConfig, build, radius_graph
+from clare.policy.network import NetConfig, build, env_action, radius_graph
 from clare.policy.ppo import PPOConfig, Trainer, train
 from clare.policy.rl_env import EnvConfig, SubtaskEnv
 
@@ -197,7 +197,7 @@ def test_saved_policy_reloads_bit_for_bit(saved):
         assert torch.equal(v, policy.actor.state_dict()[k]), k
     obs, h = torch.randn(5, 3, 28), torch.randn(5, 3, trainer.env.h_dim)
     with torch.no_grad():
-        assert torch.equal(torch.tanh(net(obs, h)[0]), policy.act(obs, h))
+        assert torch.equal(env_action(torch.tanh(net(obs, h)[0]), net.cfg), policy.act(obs, h))
     for k, t in enumerate(trainer.env.htab):
         assert torch.equal(t, policy.htab[k])
     rows = (out / "curve.csv").read_text().splitlines()

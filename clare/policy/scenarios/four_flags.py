@@ -52,6 +52,8 @@ class Scenario(TwoRooms):
     TEAM_EVENTS = {e: "any" for e in EVENTS}
     DROP_PROB = 0.01
     HORIZON = 400
+    #: ``switch`` sub-task: cost of the key flag not being held yet (see ``subtask_cost``)
+    PICKUP_COST = 0.25
 
     def make_world(self, batch_dim: int, device: torch.device, **kwargs):
         world = self._base_world(batch_dim, device, kwargs)
@@ -177,7 +179,9 @@ class Scenario(TwoRooms):
     def subtask_cost(self, state: str) -> torch.Tensor:
         """Cost-to-go per robot: ``<colour>`` the distance to that flag; ``switch`` the key
         flag's path to the switch plus half the robot's distance to the flag (the carrier's is
-        0, escorts stay close); ``goal`` the path to the robot's own goal."""
+        0, escorts stay close) plus ``PICKUP_COST`` while nobody holds the flag (picking it up
+        is a step still to do: paid on pick-up, charged on a drop); ``goal`` the path to the
+        robot's own goal."""
         pos = self.robot_pos()
         if state in COLOURS:
             flag = self.flags.pos[:, COLOURS.index(state), None]
@@ -185,7 +189,9 @@ class Scenario(TwoRooms):
         if state == "switch":
             flag = self.flags.pos[:, self.key]
             carry = self.route_length(flag, self.switch_pos)
-            return carry[:, None] + 0.5 * torch.linalg.vector_norm(pos - flag[:, None], dim=-1)
+            held = (self.flags.carrier[:, self.key] >= 0) | self.flags.placed[:, self.key]
+            return (carry[:, None] + 0.5 * torch.linalg.vector_norm(pos - flag[:, None], dim=-1)
+                    + self.PICKUP_COST * (~held).float()[:, None])
         if state == "goal":
             return self.route_length(pos, self.goal_pos)
         return super().subtask_cost(state)
