@@ -106,7 +106,7 @@ def plot(results: dict, path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--tracker", required=True)
-    p.add_argument("--policy", action="append", required=True, metavar="NAME=DIR")
+    p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR")
     p.add_argument("--dfa", action="append", default=[], metavar="NAME")
     p.add_argument("--dfa-only", action="store_true",
                    help="run only the --dfa evaluations (e.g. in a second process)")
@@ -118,7 +118,26 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--train-frames", type=int, default=None, metavar="N",
                    help="train the --policy directories that hold no policy, N frames each")
     p.add_argument("--train-seed", type=int, default=0)
+    p.add_argument("--merge", nargs="+", default=None, metavar="JSON",
+                   help="only merge the results of earlier runs (e.g. one process per "
+                        "policy) into --json and --plot")
     args = p.parse_args(argv)
+    if args.merge:
+        merged: dict = {"results": {}, "training": {}, "command": " ".join(sys.argv),
+                        "merged_from": {}}
+        for j in args.merge:
+            part = json.loads(Path(j).read_text())
+            merged["results"].update(part["results"])
+            merged["training"].update(part["training"])
+            merged["merged_from"][j] = {"command": part["command"],
+                                        "episodes_per_colour": part["episodes_per_colour"],
+                                        "seed": part["seed"]}
+        Path(args.json).write_text(json.dumps(merged, indent=1) + "\n")
+        plot(merged["results"], Path(args.plot))
+        print(f"wrote {args.json} and {args.plot}")
+        return 0
+    if not args.policy:
+        p.error("--policy NAME=DIR is required (or --merge)")
     from clare.policy.tracking import load_tracker
 
     tracker = load_tracker(args.tracker)

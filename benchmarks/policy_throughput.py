@@ -68,9 +68,10 @@ def torchrl_navigation(worlds: int, agents: int, steps: int, epochs: int, miniba
                   terminated=("agents", "terminated"))
     loss.make_value_estimator(ValueEstimators.GAE, gamma=0.99, lmbda=0.9)
     opt = torch.optim.Adam(loss.parameters(), 3e-4)
-    fps = []
+    fps, collect = [], []
     t0 = time.perf_counter()
     for data in collector:
+        collect.append(time.perf_counter() - t0)
         shape = data.get_item_shape(("next", env.reward_key))
         data.set(("next", "agents", "done"), data.get(("next", "done")).unsqueeze(-1).expand(shape))
         data.set(("next", "agents", "terminated"),
@@ -93,7 +94,7 @@ def torchrl_navigation(worlds: int, agents: int, steps: int, epochs: int, miniba
         fps.append(frames / (t1 - t0))
         t0 = t1
     collector.shutdown()
-    return fps[1:]
+    return fps[1:], collect[1:]
 
 
 def clare_four_flags(tracker_dir: str, worlds: int, agents: int, steps: int, epochs: int,
@@ -110,7 +111,8 @@ def clare_four_flags(tracker_dir: str, worlds: int, agents: int, steps: int, epo
                       EnvConfig("four_flags", robots=agents, n_envs=per_task),
                       PPOConfig(steps=steps, epochs=epochs, minibatch=minibatch,
                                 iterations=iterations + 1, seed=seed))
-    return [trainer.iterate()["frames_per_s"] for _ in range(iterations + 1)][1:]
+    rows = [trainer.iterate() for _ in range(iterations + 1)][1:]
+    return [r["frames_per_s"] for r in rows], [r["collect_s"] for r in rows]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -128,16 +130,27 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     common = (args.worlds, args.agents, args.steps, args.epochs, args.minibatch,
               args.iterations, args.seed)
-    nav = torchrl_navigation(*common)
-    ours = clare_four_flags(args.tracker, *common)
+    nav, nav_collect = torchrl_navigation(*common)
+    ours, ours_collect = clare_four_flags(args.tracker, *common)
+    frames = args.worlds * args.steps
     out = {"config": vars(args), "torchrl_navigation_fps": nav, "clare_four_flags_fps": ours,
-           "torchrl_median": statistics.median(nav), "clare_median": statistics.median(ours)}
+           "torchrl_median": statistics.median(nav), "clare_median": statistics.median(ours),
+           # seconds per iteration: collection, and the rest (GAE + PPO epochs)
+           "torchrl_collect_s": statistics.median(nav_collect),
+           "torchrl_update_s": statistics.median(frames / f for f in nav)
+           - statistics.median(nav_collect),
+           "clare_collect_s": statistics.median(ours_collect),
+           "clare_update_s": statistics.median(frames / f for f in ours)
+           - statistics.median(ours_collect)}
     out["ratio"] = out["clare_median"] / out["torchrl_median"]
     print(f"TorchRL MAPPO, VMAS navigation: median {out['torchrl_median']:.0f} frames/s "
           f"{[round(x) for x in nav]}")
     print(f"clare MAPPO, four flags:        median {out['clare_median']:.0f} frames/s "
           f"{[round(x) for x in ours]}")
     print(f"ratio clare / TorchRL: {out['ratio']:.2f}")
+    print(f"seconds per iteration, collect + update: TorchRL {out['torchrl_collect_s']:.1f} + "
+          f"{out['torchrl_update_s']:.1f}, clare {out['clare_collect_s']:.1f} + "
+          f"{out['clare_update_s']:.1f}")
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
     return 0

@@ -229,6 +229,7 @@ class Trainer:
     def iterate(self) -> dict:
         t0 = time.perf_counter()
         data, ended, succeeded = self.collect()
+        collect_s = time.perf_counter() - t0
         with torch.no_grad():
             self.loss.value_estimator(data, params=self.loss.critic_network_params,
                                       target_params=self.loss.target_critic_network_params)
@@ -266,6 +267,7 @@ class Trainer:
             "segment_success": succeeded / ended if ended else float("nan"),
             **{k: (v / count if count else float("nan")) for k, v in sums.items()},
             "nan_skips": skips,
+            "collect_s": round(collect_s, 3),  # not in curve.csv: the throughput benchmark's
         }
         self.curve.append(row)
         return row

@@ -53,6 +53,8 @@ class EnvConfig:
     conditioning: str = "tracker"  # "tracker" h | "sentence" embedding (baselines)
     team_events: bool = True
     options: tuple = ()  # scenario kwargs as (key, value) pairs
+    #: train only these sub-tasks (automaton state names); () = every state of every task
+    subtasks: tuple = ()
 
     def __post_init__(self) -> None:
         if self.mode not in ("subtask", "full"):
@@ -178,7 +180,16 @@ class SubtaskEnv:
                        for k, a in enumerate(automata)]
         self.n_robots = cfg.robots
         self.gen = torch.Generator(device="cpu").manual_seed(seed)
-        self.pairs = [(k, s) for k, a in enumerate(automata) for s in range(a.num_states)]
+        self.pairs = [(k, s) for k, a in enumerate(automata) for s in range(a.num_states)
+                      if not cfg.subtasks or a.states[s].name in cfg.subtasks]
+        for w in self.worlds:
+            allowed = [s for s in range(w.automaton.num_states)
+                       if not cfg.subtasks or w.automaton.states[s].name in cfg.subtasks]
+            if not allowed:
+                raise SimulationError(f"task {w.automaton.name!r} has none of the sub-tasks "
+                                      f"{list(cfg.subtasks)}",
+                                      hint=f"its states: {list(w.names)}")
+            w.allowed = torch.as_tensor(allowed, dtype=torch.long)
         sc = self.worlds[0].sc
         self.obs_dim = int(sc.observation(sc.robots[0]).shape[-1])
         self.n_worlds = cfg.n_envs * len(automata)
@@ -197,7 +208,7 @@ class SubtaskEnv:
             for i in idx:
                 w.env.reset_at(i, return_observations=False)
         if self.cfg.mode == "subtask":
-            draw = torch.randint(0, w.automaton.num_states, (b,), generator=self.gen)
+            draw = w.allowed[torch.randint(0, len(w.allowed), (b,), generator=self.gen)]
         else:
             draw = torch.full((b,), w.automaton.initial, dtype=torch.long)
         draw = draw.to(self.device)

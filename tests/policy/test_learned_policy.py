@@ -369,3 +369,18 @@ def test_trainer_puts_networks_and_worlds_on_its_device(tracker, tasks):
     assert all(w.sc.world.device.type == "cpu" for w in trainer.env.worlds)
     data, _, _ = trainer.collect()
     assert data.device.type == "cpu" and data["next", "robot", "reward"].device.type == "cpu"
+
+
+def test_env_trains_only_the_chosen_sub_tasks(tracker, tasks):
+    """``EnvConfig.subtasks`` restricts the segments drawn (benchmarks/policy_grip.py)."""
+    from dataclasses import replace
+
+    env = SubtaskEnv(replace(ENV, subtasks=("switch",)), tasks, tracker, seed=0)
+    env.reset()
+    for _ in range(25):  # past the horizon: segments restart with fresh draws
+        env.step(torch.zeros(env.n_worlds, 3, 3))
+        for w in env.worlds:
+            assert all(w.names[int(k)] == "switch" for k in w.which)
+    assert {w.names[s] for k, s in env.pairs for w in [env.worlds[k]]} == {"switch"}
+    with pytest.raises(SimulationError, match="none of the sub-tasks"):
+        SubtaskEnv(replace(ENV, subtasks=("nowhere",)), tasks, tracker, seed=0)
