@@ -105,7 +105,7 @@ def plot(results: dict, path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--tracker", required=True)
+    p.add_argument("--tracker", default=None, help="the distilled tracker (not with --merge)")
     p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR")
     p.add_argument("--dfa", action="append", default=[], metavar="NAME")
     p.add_argument("--dfa-only", action="store_true",
@@ -138,6 +138,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if not args.policy:
         p.error("--policy NAME=DIR is required (or --merge)")
+    if not args.tracker:
+        p.error("--tracker is required (or --merge)")
     from clare.policy.tracking import load_tracker
 
     tracker = load_tracker(args.tracker)
