@@ -42,7 +42,7 @@ from clare.policy.checkpoint import (
     load_train_state,
     save_policy,
 )
-from clare.policy.network import GROUP, NetConfig, build
+from clare.policy.network import GROUP, NetConfig, build, env_action
 from clare.policy.rewards import RewardConfig
 from clare.policy.rl_env import EnvConfig, SubtaskEnv
 
@@ -208,7 +208,7 @@ class Trainer:
                         "the policy produced a non-finite action (NaN guard): training "
                         "stopped before it reached the simulator",
                         hint="lower the learning rate or resume from the last checkpoint")
-                nxt = self.env.step(action)
+                nxt = self.env.step(env_action(action, self.net_cfg))
                 done = nxt["terminated"] | nxt["truncated"]
                 ended += int(done.sum())
                 succeeded += int(nxt["success"].sum())
@@ -229,6 +229,7 @@ class Trainer:
     def iterate(self) -> dict:
         t0 = time.perf_counter()
         data, ended, succeeded = self.collect()
+        collect_s = time.perf_counter() - t0
         with torch.no_grad():
             self.loss.value_estimator(data, params=self.loss.critic_network_params,
                                       target_params=self.loss.target_critic_network_params)
@@ -266,6 +267,7 @@ class Trainer:
             "segment_success": succeeded / ended if ended else float("nan"),
             **{k: (v / count if count else float("nan")) for k, v in sums.items()},
             "nan_skips": skips,
+            "collect_s": round(collect_s, 3),  # not in curve.csv: the throughput benchmark's
         }
         self.curve.append(row)
         return row

@@ -15,7 +15,7 @@ from handmade import TASKS, task
 from clare.cli import main
 from clare.errors import SerializationError, SimulationError
 from clare.policy.learned import LearnedPolicy
-from clare.policy.network import NetConfig, build, radius_graph
+from clare.policy.network import NetConfig, build, env_action, radius_graph
 from clare.policy.ppo import PPOConfig, Trainer, train
 from clare.policy.rl_env import EnvConfig, SubtaskEnv
 
@@ -197,7 +197,7 @@ def test_saved_policy_reloads_bit_for_bit(saved):
         assert torch.equal(v, policy.actor.state_dict()[k]), k
     obs, h = torch.randn(5, 3, 28), torch.randn(5, 3, trainer.env.h_dim)
     with torch.no_grad():
-        assert torch.equal(torch.tanh(net(obs, h)[0]), policy.act(obs, h))
+        assert torch.equal(env_action(torch.tanh(net(obs, h)[0]), net.cfg), policy.act(obs, h))
     for k, t in enumerate(trainer.env.htab):
         assert torch.equal(t, policy.htab[k])
     rows = (out / "curve.csv").read_text().splitlines()
@@ -369,3 +369,18 @@ def test_trainer_puts_networks_and_worlds_on_its_device(tracker, tasks):
     assert all(w.sc.world.device.type == "cpu" for w in trainer.env.worlds)
     data, _, _ = trainer.collect()
     assert data.device.type == "cpu" and data["next", "robot", "reward"].device.type == "cpu"
+
+
+def test_env_trains_only_the_chosen_sub_tasks(tracker, tasks):
+    """``EnvConfig.subtasks`` restricts the segments drawn (benchmarks/policy_grip.py)."""
+    from dataclasses import replace
+
+    env = SubtaskEnv(replace(ENV, subtasks=("switch",)), tasks, tracker, seed=0)
+    env.reset()
+    for _ in range(25):  # past the horizon: segments restart with fresh draws
+        env.step(torch.zeros(env.n_worlds, 3, 3))
+        for w in env.worlds:
+            assert all(w.names[int(k)] == "switch" for k in w.which)
+    assert {w.names[s] for k, s in env.pairs for w in [env.worlds[k]]} == {"switch"}
+    with pytest.raises(SimulationError, match="none of the sub-tasks"):
+        SubtaskEnv(replace(ENV, subtasks=("nowhere",)), tasks, tracker, seed=0)
