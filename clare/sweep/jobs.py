@@ -45,7 +45,7 @@ class Job:
 
 def _flags(parser: argparse.ArgumentParser, options: dict[str, Value]) -> list[str]:
     """``--name value`` for each option, as the command's parser spells it."""
-    by_flag = {s: a for a in parser._actions for s in a.option_strings}
+    by_flag = parser._option_string_actions  # every spelling, hidden aliases included
     out: list[str] = []
     for name, value in options.items():
         action = by_flag.get(f"--{name}")

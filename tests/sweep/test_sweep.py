@@ -23,7 +23,7 @@ ctf = ["{TASKS}/flag_return.clare", "{TASKS}/flag_defend.clare"]
 
 [distill]
 encoder = "hash-32"
-steps = 20
+max-steps = 20
 eval-every = 10
 walks = 40
 val-walks = 10
@@ -46,10 +46,10 @@ def _spec(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
 # -- the spec ------------------------------------------------------------------------------------
 
 def test_invalid_toml_is_reported_at_its_line_and_column(tmp_path):
-    p = _spec(tmp_path, TINY.replace("steps = 20", "steps = = 20"))
+    p = _spec(tmp_path, TINY.replace("max-steps = 20", "max-steps = = 20"))
     with pytest.raises(SpecError) as err:
         load(p)
-    line = TINY.splitlines().index("steps = 20") + 1
+    line = TINY.splitlines().index("max-steps = 20") + 1
     assert err.value.message.startswith(f"{p}:{line}:")
     assert "not valid TOML" in err.value.message
 
@@ -106,7 +106,7 @@ def test_job_keys_follow_what_determines_the_result(tmp_path):
     assert base[1].needs == base[0].key and base[0].needs is None
     same = plan(load(_spec(tmp_path, TINY)), tmp_path / "elsewhere")
     assert [j.key for j in same] == [j.key for j in base]  # not the output directory
-    other = plan(load(_spec(tmp_path, TINY.replace("steps = 20", "steps = 21"))), tmp_path)
+    other = plan(load(_spec(tmp_path, TINY.replace("max-steps = 20", "max-steps = 21"))), tmp_path)
     assert other[0].key != base[0].key and other[1].key != base[1].key  # verify needs it
     deeper = plan(load(_spec(tmp_path, TINY.replace("depth = 2", "depth = 3"))), tmp_path)
     assert deeper[0].key == base[0].key and deeper[1].key != base[1].key
