@@ -21,12 +21,13 @@ lists (the record keeps one fixed choice), which costs nothing and shows the mod
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from clare.automata.automaton import Automaton
 from clare.distill.encoders import Encoder
+from clare.distill.hold import HoldConfig, dwell_walks, with_engine
 from clare.distill.paraphrases import ParaphraseSet
 from clare.distill.paraphrases import load as load_paraphrases
 from clare.distill.walks import (
@@ -48,6 +49,11 @@ class DataConfig:
     val_walks: int = 200
     init_walks: int = 2
     init_length: int = 6
+    #: dwell walks and their sentence starts (:mod:`.hold`), beside ``walks``
+    hold: HoldConfig = field(default_factory=HoldConfig)
+    #: sentence-engine training sentences added per task and sub-task (:func:`.hold.with_engine`;
+    #: 0: only the paraphrase sets' own)
+    engine_sentences: int = 400
 
     def to_dict(self) -> dict[str, object]:
         return {
@@ -55,6 +61,8 @@ class DataConfig:
             "val_walks": self.val_walks,
             "init_walks": self.init_walks,
             "init_length": self.init_length,
+            "hold": self.hold.to_dict(),
+            "engine_sentences": self.engine_sentences,
         }
 
 
@@ -231,6 +239,9 @@ def build(
         paraphrases = [load_paraphrases(a) for a in automata]
     if len(paraphrases) != len(automata):
         raise DistillError("one paraphrase set per automaton is needed")
+    if config.engine_sentences > 0:
+        paraphrases = [with_engine(a, p, config.engine_sentences, seed)
+                       for a, p in zip(automata, paraphrases, strict=True)]
     texts: list[str] = []
     for p in paraphrases:
         texts += [*p.task_train, *p.task_heldout]
@@ -253,11 +264,20 @@ def build(
             rej_t[k, names.index(x)] = 1.0 / len(tasks)
 
     root = np.random.SeedSequence(seed)
-    s_train, s_val, s_init, s_text = (np.random.default_rng(s) for s in root.spawn(4))
+    # a fifth stream for the dwell walks leaves the first four (and their walks) as they were
+    s_train, s_val, s_init, s_text, s_hold = (np.random.default_rng(s) for s in root.spawn(5))
     train_walks, cov = random_walks(automata, info.events, config.walks, s_train)
+    held_walks = dwell_walks(automata, info.events, config.hold, s_hold)
+    if held_walks is not None:
+        train_walks = WalkBatch.concat([train_walks, held_walks])
     val_cfg = WalkConfig(**{**config.walks.__dict__, "walks": config.val_walks,
                             "random_start": 0.0})
     val_walks, _ = random_walks(automata, info.events, val_cfg, s_val)
+    if held_walks is not None:  # the held-out walks hold states too (a quarter as many)
+        val_hold = replace(config.hold, walks=max(1, config.hold.walks // 4), sentence_start=0.0)
+        extra = dwell_walks(automata, info.events, val_hold, s_hold)
+        if extra is not None:
+            val_walks = WalkBatch.concat([val_walks, extra])
 
     task_train, task_held, st_train, st_held = _index_tables(automata, paraphrases, index)
 

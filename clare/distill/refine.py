@@ -57,6 +57,18 @@ class RefineConfig:
     #: > 0: probability that a training batch is drawn from the refinement walks alone; 0 (the
     #: measured default): they join the training walks and are drawn like any other
     weight: float = 0.0
+    #: dwell words per start (the robustness check's kind: read events held in runs of mean
+    #: ``dwell_mean``, :mod:`.hold`), ``dwell_length`` steps each; 0: none
+    dwell_words: int = 8
+    dwell_length: int = 1024
+    dwell_mean: float = 200.0
+    #: a failing dwell word joins with this many copies (it is long), at most
+    #: ``max_dwell_words`` per automaton
+    dwell_copies: int = 2
+    max_dwell_words: int = 8
+    #: starts from this many *training* sentences per state beside the state's description
+    #: (never a held-out one: those are the verifier's)
+    sentence_starts: int = 4
 
     def __post_init__(self) -> None:
         if self.rounds < 0 or self.words < 1 or self.steps < 1 or self.copies < 1:
@@ -65,6 +77,10 @@ class RefineConfig:
             raise DistillError(f"refine: weight must be a probability, got {self.weight}")
         if self.max_length < 1 or self.run_mean < 1 or self.max_words < 1 or self.tail < 0:
             raise DistillError("refine: max_length, run_mean, max_words >= 1 and tail >= 0")
+        if (self.dwell_words < 0 or self.dwell_length < 1 or self.dwell_mean < 1
+                or self.dwell_copies < 1 or self.max_dwell_words < 0 or self.sentence_starts < 0):
+            raise DistillError("refine: dwell_words, max_dwell_words, sentence_starts >= 0; "
+                               "dwell_length, dwell_mean, dwell_copies >= 1")
 
     def to_dict(self) -> dict[str, object]:
         return asdict(self)
@@ -85,12 +101,19 @@ def stretch(words: np.ndarray, lengths: np.ndarray, rng: np.random.Generator, me
 
 
 def find_failures(tracker: Any, config: RefineConfig, rng: np.random.Generator,
-                  automata: list | None = None) -> list[dict[str, Any]]:
+                  automata: list | None = None,
+                  sentences: dict[str, dict[str, list[str]]] | None = None,
+                  ) -> list[dict[str, Any]]:
     """Words the tracker gets wrong, per automaton and start (step 1 of the module docstring).
 
-    Returns dicts with ``task`` (index), ``start`` (a :class:`clare.verify.sul.Start` or None),
-    ``word`` (bool [T, n]) and ``first`` (the first disagreeing step)."""
+    The starts are the initial state, every state's description and, with ``sentences``
+    (task -> state -> training sentences), ``config.sentence_starts`` of them per state drawn
+    from ``rng``; from each, the short words, their stretched copies and ``config.dwell_words``
+    dwell words. Returns dicts with ``task`` (index), ``start`` (a
+    :class:`clare.verify.sul.Start` or None), ``word`` (bool [T, n]), ``first`` (the first
+    disagreeing step) and ``dwell`` (found by a dwell word)."""
     from clare.verify.pair import Pair, nl_starts
+    from clare.verify.sul import Start
     from clare.verify.tracker import TrackerSUL
     from clare.verify.walks import WalkSampler
 
@@ -100,17 +123,30 @@ def find_failures(tracker: Any, config: RefineConfig, rng: np.random.Generator,
         j = list(tracker.tasks).index(a.name)
         pair = Pair(a, TrackerSUL(tracker, a))
         sampler = WalkSampler(pair)
-        for start in nl_starts(a):
+        starts = nl_starts(a)
+        pools = (sentences or {}).get(a.name, {})
+        for s in a.states:
+            pool = list(pools.get(s.name, ()))
+            k = min(config.sentence_starts, len(pool))
+            starts += [Start(s.name, pool[int(i)])
+                       for i in rng.choice(len(pool), size=k, replace=False)] if k else []
+        for start in starts:
             q0 = pair.spec_state(start)
             w1, l1 = sampler.sample(config.words, config.max_length, rng, q0)
             w2, l2 = sampler.sample(config.words, config.max_length, rng, q0)
             w2, l2 = stretch(w2, l2, rng, config.run_mean, config.max_length * 2)
-            for words, lengths in ((w1, l1), (w2, l2)):
+            kinds = [(w1, l1, False), (w2, l2, False)]
+            if config.dwell_words:
+                w3, l3 = sampler.sample(config.dwell_words, config.dwell_length, rng, q0,
+                                        min_length=config.dwell_length,
+                                        run_mean=config.dwell_mean)
+                kinds.append((w3, l3, True))
+            for words, lengths, dwell in kinds:
                 first, _, _ = pair.run(words, start, lengths)
                 for k in np.flatnonzero(first >= 0):
                     end = min(int(lengths[k]), int(first[k]) + config.tail)
                     found.append({"task": j, "start": start, "word": words[k, :end],
-                                  "first": int(first[k])})
+                                  "first": int(first[k]), "dwell": dwell})
     return found
 
 
@@ -119,13 +155,13 @@ def failure_walks(dataset: Any, failures: list[dict[str, Any]], config: RefineCo
     """The training walks made of ``failures`` and their neighbours (step 2), as a Split."""
     automata = dataset.automata
     samplers = {j: Sampler(automata[j], dataset.info.events) for j in range(len(automata))}
-    per_task: dict[int, int] = {}
+    per_task: dict[tuple[int, bool], int] = {}
     rows: list[tuple[int, int, bool, int, np.ndarray]] = []
     for f in failures:
-        j = f["task"]
-        if per_task.get(j, 0) >= config.max_words:
+        j, dwell = f["task"], bool(f.get("dwell", False))
+        if per_task.get((j, dwell), 0) >= (config.max_dwell_words if dwell else config.max_words):
             continue
-        per_task[j] = per_task.get(j, 0) + 1
+        per_task[(j, dwell)] = per_task.get((j, dwell), 0) + 1
         s, a = samplers[j], automata[j]
         start = f["start"]
         q0 = a.initial if start is None else a.state_index(start.state)
@@ -137,7 +173,7 @@ def failure_walks(dataset: Any, failures: list[dict[str, Any]], config: RefineCo
             init = hit[0] if hit else int(pool[0])
         word = np.asarray(f["word"], dtype=bool)
         classes = [s.classify(v) for v in word]
-        for c in range(config.copies):
+        for c in range(config.dwell_copies if dwell else config.copies):
             if c == 0:
                 w = word
             else:
@@ -187,6 +223,17 @@ def concat_splits(a: Split, b: Split) -> Split:
                  np.concatenate([a.init_text, b.init_text]))
 
 
+def _training_sentences(dataset: Any) -> dict[str, dict[str, list[str]]]:
+    """task -> state -> its training sentences other than the description (the refinement's
+    sentence starts; held-out sentences are never among them)."""
+    out: dict[str, dict[str, list[str]]] = {}
+    for j, a in enumerate(dataset.automata):
+        out[a.name] = {s.name: [dataset.texts[int(i)] for i in dataset.state_train[j][q]
+                                if dataset.texts[int(i)] != s.description]
+                       for q, s in enumerate(a.states)}
+    return out
+
+
 def refine(
     trainer: Any,
     make_tracker: Callable[[Any], Any],
@@ -207,7 +254,7 @@ def refine(
         t0 = time.perf_counter()
         rng = np.random.default_rng(seed + 7919 * (r + 1))
         tracker = make_tracker(copy.deepcopy(trainer.net))
-        failures = find_failures(tracker, config, rng)
+        failures = find_failures(tracker, config, rng, sentences=_training_sentences(trainer.ds))
         checked = time.perf_counter() - t0
         by_task: dict[str, int] = {}
         for f in failures:

@@ -311,11 +311,18 @@ class Trainer:
         lengths = self.train.lengths
         n = len(lengths) if extra_from is None else extra_from
         base = lengths[:n]
+        #: walks longer than this (the dwell walks of :mod:`.hold`) are a bucket of their own
+        #: and are never grounded: they train the dynamics over hundreds of steps unaided
+        self.hold_from = max(short, self.ds.config.walks.long_length)
         self.buckets = [torch.nonzero(base <= short).flatten(),
-                        torch.nonzero(base > short).flatten()]
-        longest = int(base.max()) if len(base) else short
+                        torch.nonzero((base > short) & (base <= self.hold_from)).flatten()]
+        self.hold = torch.nonzero(base > self.hold_from).flatten()
+        longest = int(base[self.buckets[1]].max()) if len(self.buckets[1]) else short
         self.long_batch = max(1, self.config.batch_size * short // max(longest, 1))
-        self.p_long = len(self.buckets[1]) / max(len(base), 1)
+        self.p_long = len(self.buckets[1]) / max(len(base) - len(self.hold), 1)
+        self.p_hold = len(self.hold) / max(len(base), 1)
+        top_hold = int(base[self.hold].max()) if len(self.hold) else short
+        self.hold_batch = max(1, self.config.batch_size * short // top_hold)
         self.extra = torch.arange(n, len(lengths))
         self.p_extra = extra_weight if len(self.extra) else 0.0
         top = int(lengths[n:].max()) if len(self.extra) else short
@@ -328,6 +335,8 @@ class Trainer:
         short, longs = self.buckets
         if self.p_extra and float(torch.rand(1, generator=g)) < self.p_extra:
             idx = self.extra[torch.randint(len(self.extra), (self.extra_batch,), generator=g)]
+        elif len(self.hold) and float(torch.rand(1, generator=g)) < self.p_hold:
+            idx = self.hold[torch.randint(len(self.hold), (self.hold_batch,), generator=g)]
         elif len(longs) and (not len(short) or float(torch.rand(1, generator=g)) < self.p_long):
             idx = longs[torch.randint(len(longs), (self.long_batch,), generator=g)]
         else:
@@ -357,6 +366,7 @@ class Trainer:
             y = _jitter(y, c.embed_noise, g)
             g_emb = _jitter(g_emb, c.embed_noise, g)
         ground = (torch.rand(len(idx), T, generator=g) < c.grounding) & (states[:, :T] >= 0)
+        ground &= (lengths <= self.hold_from)[:, None]
         start_g = tr.random_start[idx] | (torch.rand(len(idx), generator=g) < c.grounding)
         h0 = torch.where(start_g[:, None], g_emb[:, 0], torch.zeros(1, self.ds.dim))
         return y, h0, events, ground, g_emb, task, states

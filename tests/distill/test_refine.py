@@ -65,7 +65,10 @@ def test_failure_walks_are_labelled_by_the_dfa(blue_trainer):
         n = int(w.lengths[k])
         assert list(w.states[k, : n + 1]) == a.run(list(w.events[k, :n]),
                                                    start=int(w.states[k, 0]))
-    assert len(w) == cfg.copies * min(len(failures), cfg.max_words)
+    short = sum(not f["dwell"] for f in failures)
+    dwell = len(failures) - short
+    assert len(w) == (cfg.copies * min(short, cfg.max_words)
+                      + cfg.dwell_copies * min(dwell, cfg.max_dwell_words))
 
 
 def test_refinement_removes_the_counterexamples_of_drift_on_long_runs(blue_trainer):
@@ -74,7 +77,9 @@ def test_refinement_removes_the_counterexamples_of_drift_on_long_runs(blue_train
     and checks again: the count must fall, and every round is recorded."""
     ds, trainer = blue_trainer
     trainer = copy.deepcopy(trainer)
-    cfg = RefineConfig(rounds=3, words=150, max_length=16, steps=150, copies=6)
+    # the short-run bug of the old distribution only: no dwell words, no sentence starts
+    cfg = RefineConfig(rounds=3, words=150, max_length=16, steps=150, copies=6, dwell_words=0,
+                       sentence_starts=0)
     record = refine(trainer, lambda net: Tracker(net, _meta(ds, trainer), HashingEncoder(32)),
                     cfg, deadline=None, seed=0)
     rounds = record["rounds"]
