@@ -45,7 +45,7 @@ SUMMARIES: dict[str, str] = {
     "equiv": "compare two automata; print a shortest distinguishing word",
     "show": "draw an automaton (SVG, PNG or DOT)",
     "translate": "write a task file from an instruction with an LLM",
-    "paraphrase": "add task and state paraphrases through an LLM",
+    "paraphrase": "deprecated alias of `clare sentences TASK --toml --llm N`",
     "sentences": "generate training and held-out sentences per sub-task (offline or via an LLM)",
     "distill": "train a sentence-conditioned GRU that tracks a family of automata",
     "rollout": "print a distilled model's decoded outputs step by step",

@@ -7,6 +7,13 @@ an LLM backend (``--backend openai|replay``; :mod:`clare.distill.sentences_llm`)
 training. One JSON object a line: ``text``, ``task``, ``state`` (null for the task), ``split``,
 ``generator``, ``seed``, ``template``. ``clare distill --sentences-from OUT.jsonl`` trains on it.
 Exit 0 when every label got its sentences, 1 when some came up short (what was made is written).
+
+``--toml`` (one task file) is the route that ``clare paraphrase`` was: ``--llm N`` sentences of
+the task (``--state-n`` per state) through the backend into the ``train`` lists of the task's
+TOML paraphrase file (``-o``, default ``TASK.paraphrases.toml`` beside it), never into a
+``heldout`` list; re-running adds to the file, deduplicated (:mod:`clare.dsl.llm.paraphrasing`).
+One command makes sentences; ``clare paraphrase`` remains as a deprecated alias of this route
+(the tests and docs/translate.md of the LLM front end call it).
 """
 
 from __future__ import annotations
@@ -25,7 +32,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from clare.dsl.llm.cli_support import add_backend_arguments
 
     parser.add_argument("tasks", nargs="+", metavar="TASK_FILE", help="task files (.clare)")
-    parser.add_argument("-o", "--output", required=True, metavar="OUT.jsonl")
+    parser.add_argument("-o", "--output", metavar="OUT.jsonl",
+                        help="the JSONL to write (required), or with --toml the paraphrase file "
+                        "(default TASK.paraphrases.toml)")
     parser.add_argument("--n", type=int, default=1000,
                         help="offline training sentences per label (default 1000)")
     parser.add_argument("--heldout-n", type=int, default=100, metavar="N",
@@ -43,13 +52,93 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--transcript", metavar="PATH",
                         help="LLM transcript (default OUT.transcript.jsonl)")
     parser.add_argument("--json", action="store_true", help="print a summary as JSON")
+    parser.add_argument("--toml", action="store_true",
+                        help="one task file: add --llm N LLM sentences to its TOML paraphrase "
+                        "file's train lists (what clare paraphrase did)")
+    parser.add_argument("--state-n", type=int, default=None, metavar="N",
+                        help="with --toml: sentences per state to have (default: --llm)")
+    parser.add_argument("--max-rounds", type=int, default=3, metavar="N",
+                        help="with --toml: most answers asked for (default 3)")
+    parser.add_argument("--force", action="store_true",
+                        help="with --toml: add to a paraphrase file clare did not write")
     add_backend_arguments(parser)
+
+
+def run_toml(args: argparse.Namespace, n: int) -> int:
+    """The TOML route (module docstring): ``n`` task sentences, ``args.state_n`` per state."""
+    from clare.dsl import TaskError, check_file
+    from clare.dsl.llm import paraphrasing as para
+    from clare.dsl.llm import transcript as tr
+    from clare.dsl.llm.cli_support import make_backend
+    from clare.outputs import check_writable
+
+    if n < 0 or (args.state_n is not None and args.state_n < 0):
+        raise UsageError("the sentence counts cannot be negative")
+    if args.max_rounds < 1:
+        raise UsageError("--max-rounds must be at least 1")
+    task_path = Path(args.task)
+    result = check_file(task_path)
+    if result.automaton is None:
+        raise TaskError(result.diagnostics)
+    text = task_path.read_text(encoding="utf-8")
+    out = Path(args.output) if args.output else para.default_path(task_path)
+    check_writable(out, what="paraphrase file")
+    existing = para.Paraphrases.load(out) if out.exists() else None
+    if existing is not None and not existing.written_by_clare and not args.force:
+        raise UsageError(f"{out} was not written by clare paraphrase",
+                         hint="pass --force to add to it (its comments are lost), or -o NEW")
+    avoid: list[str] = []
+    conventional = para.conventional_path(task_path)
+    if conventional.is_file() and conventional.resolve() != out.resolve():
+        other = para.Paraphrases.load(conventional)
+        avoid = [*other.task_train, *other.task_heldout]
+        for xs in (*other.states_train.values(), *other.states_heldout.values()):
+            avoid += xs
+    transcript_path = Path(args.transcript) if args.transcript else \
+        out.with_name(out.name.removesuffix(".toml") + ".transcript.jsonl")
+    # every output is checked before the model is asked (and paid for)
+    check_writable(transcript_path, what="transcript")
+    backend, secrets = make_backend(args)
+    with tr.Transcript(transcript_path, secrets) as log:
+        res = para.paraphrase(result.automaton, text, task_path.name, backend, n=n,
+                              n_state=args.state_n, existing=existing, avoid=avoid,
+                              max_rounds=args.max_rounds, transcript=log)
+    model = backend.describe().get("model", "")
+    res.paraphrases.save(out, [
+        f"for {task_path.name} ({para.file_sha256(text)}).",
+        "Generated sentences go to `train` lists only; `heldout` lists are written by people.",
+        f"Last run: backend {backend.name}" + (f", model {model}" if model else "")
+        + f"; transcript {transcript_path.name}.",
+    ])
+    p = res.paraphrases
+    if args.json:
+        print(json.dumps({"ok": res.complete, "output": str(out),
+                          "transcript": str(transcript_path), "added_task": res.added_task,
+                          "added_states": res.added_states, "total_task": len(p.task_train),
+                          "total_states": {s: len(v) for s, v in p.states_train.items()},
+                          "diagnostics": [d.to_json() for d in res.diagnostics]}, indent=2))
+    else:
+        per_state = ", ".join(f"{s} +{k}" for s, k in res.added_states.items())
+        print(f"wrote {out}: task +{res.added_task} (now {len(p.task_train)}), {per_state}; "
+              f"transcript {transcript_path}")
+    for d in res.diagnostics:
+        print(d.format(), file=sys.stderr)
+    return 0 if res.complete else 1
 
 
 def run(args: argparse.Namespace) -> int:
     from clare.distill import sentences as engine
     from clare.dsl import load_task
 
+    if args.toml:
+        if len(args.tasks) != 1:
+            raise UsageError("--toml takes one task file", hint="run it once per task file")
+        if args.llm < 1:
+            raise UsageError("--toml needs --llm N (N >= 1): the sentences to have")
+        args.task = args.tasks[0]
+        return run_toml(args, args.llm)
+    if not args.output:
+        raise UsageError("-o OUT.jsonl is required", hint="or --toml for a paraphrase file")
     for f in args.tasks:
         if not Path(f).is_file():
             raise UsageError(f"no such task file: {f}")
