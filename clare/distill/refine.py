@@ -67,8 +67,10 @@ class RefineConfig:
     dwell_copies: int = 2
     max_dwell_words: int = 8
     #: starts from this many *training* sentences per state beside the state's description
-    #: (never a held-out one: those are the verifier's)
-    sentence_starts: int = 4
+    #: (never a held-out one: those are the verifier's); from them a quarter of ``words``
+    #: (the check's cost grows with its starts: 515 s for 4 per state and all the words, at a
+    #: load average of 30 on 2 cores)
+    sentence_starts: int = 1
 
     def __post_init__(self) -> None:
         if self.rounds < 0 or self.words < 1 or self.steps < 1 or self.copies < 1:
@@ -132,8 +134,10 @@ def find_failures(tracker: Any, config: RefineConfig, rng: np.random.Generator,
                        for i in rng.choice(len(pool), size=k, replace=False)] if k else []
         for start in starts:
             q0 = pair.spec_state(start)
-            w1, l1 = sampler.sample(config.words, config.max_length, rng, q0)
-            w2, l2 = sampler.sample(config.words, config.max_length, rng, q0)
+            n = config.words if start is None or start.sentence is None else \
+                max(1, config.words // 4)
+            w1, l1 = sampler.sample(n, config.max_length, rng, q0)
+            w2, l2 = sampler.sample(n, config.max_length, rng, q0)
             w2, l2 = stretch(w2, l2, rng, config.run_mean, config.max_length * 2)
             kinds = [(w1, l1, False), (w2, l2, False)]
             if config.dwell_words:
