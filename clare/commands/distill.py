@@ -78,6 +78,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-length", type=int, default=w.max_length, metavar="N")
     parser.add_argument("--random-start", type=float, default=w.random_start, metavar="P",
                         help="fraction of walks starting from an NL-initialised random state")
+    from clare.distill.hold import RECIPE
+
+    parser.add_argument("--dwell-walks", type=int, default=RECIPE["hold"].walks, metavar="N",
+                        help="dwell walks per automaton (held events, never grounded; "
+                        f"docs/distill.md; default {RECIPE['hold'].walks}, 0: off)")
+    parser.add_argument("--engine-sentences", type=int, default=RECIPE["engine_sentences"],
+                        metavar="N", help="sentence-engine training sentences added per task and "
+                        f"sub-task (default {RECIPE['engine_sentences']}, 0: off)")
     parser.add_argument("--val-walks", type=int, default=d.val_walks, metavar="N",
                         help=f"held-out walks per automaton (default {d.val_walks})")
     parser.add_argument("--paraphrases", metavar="DIR", default=None,
@@ -114,7 +122,15 @@ def _configs(args: argparse.Namespace):  # noqa: ANN202
 
     walks = WalkConfig(walks=args.walks, min_length=args.min_length, max_length=args.max_length,
                        random_start=args.random_start if args.grounding > 0 else 0.0)
-    data = DataConfig(walks=walks, val_walks=args.val_walks)
+    from dataclasses import replace
+
+    from clare.distill.hold import RECIPE
+
+    if args.dwell_walks < 0 or args.engine_sentences < 0:
+        raise UsageError("--dwell-walks and --engine-sentences cannot be negative")
+    data = DataConfig(walks=walks, val_walks=args.val_walks,
+                      hold=replace(RECIPE["hold"], walks=args.dwell_walks),
+                      engine_sentences=args.engine_sentences)
     train = TrainConfig(
         seed=args.seed, batch_size=args.batch_size, lr=args.lr, max_steps=args.steps,
         budget=args.budget, eval_every=args.eval_every, patience=args.patience,

@@ -139,11 +139,13 @@ def run(args: argparse.Namespace) -> int:
     sources_digest = [hashlib.sha256(src.read_bytes()).hexdigest() if src else None
                       for src in sources]
     from clare.distill.dataset import DataConfig
+    from clare.distill.hold import RECIPE
     from clare.distill.refine import RefineConfig
     from clare.distill.train import TrainConfig
     from clare.distill.walks import WalkConfig
 
-    data = DataConfig(walks=WalkConfig(walks=args.walks))
+    # issue 12: dwell walks and engine sentences (clare.distill.hold.RECIPE)
+    data = DataConfig(walks=WalkConfig(walks=args.walks), **RECIPE)
     train = TrainConfig(seed=args.seed, budget=args.budget, max_steps=args.max_steps)
     refine = RefineConfig(rounds=args.refine_rounds) if args.refine_rounds > 0 else None
     # the key holds the configs themselves, so a change of clare's defaults retrains too

@@ -49,11 +49,13 @@ class DataConfig:
     val_walks: int = 200
     init_walks: int = 2
     init_length: int = 6
-    #: dwell walks and their sentence starts (:mod:`.hold`), beside ``walks``
-    hold: HoldConfig = field(default_factory=HoldConfig)
+    #: dwell walks and their sentence starts (:mod:`.hold`), beside ``walks``; off here (the
+    #: library's small configs stay as they were), on in ``clare pipeline`` and ``clare distill``
+    #: (:data:`.hold.RECIPE`)
+    hold: HoldConfig = field(default_factory=lambda: HoldConfig(walks=0))
     #: sentence-engine training sentences added per task and sub-task (:func:`.hold.with_engine`;
     #: 0: only the paraphrase sets' own)
-    engine_sentences: int = 400
+    engine_sentences: int = 0
 
     def to_dict(self) -> dict[str, object]:
         return {

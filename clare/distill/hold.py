@@ -58,6 +58,11 @@ class HoldConfig:
         return asdict(self)
 
 
+#: what ``clare pipeline`` and ``clare distill`` train with (``DataConfig(**RECIPE)``): 64 dwell
+#: walks of 256 steps per automaton, 400 engine sentences per label
+RECIPE: dict[str, object] = {"hold": HoldConfig(), "engine_sentences": 400}
+
+
 def dwell_walks(
     automata: Sequence[Automaton], family_events: Sequence[str], config: HoldConfig,
     rng: np.random.Generator,
