@@ -99,6 +99,14 @@ def _add_walks(parser: argparse.ArgumentParser, lengths: bool) -> None:
                         f"(default {w.random_start}; 0 when --grounding is 0)")
     parser.add_argument("--val-walks", type=int, default=d.val_walks, metavar="N",
                         help=f"held-out walks per automaton (default {d.val_walks})")
+    from clare.distill.hold import RECIPE
+
+    parser.add_argument("--dwell-walks", type=int, default=RECIPE["hold"].walks, metavar="N",
+                        help="dwell walks per automaton (held events, never grounded; "
+                        f"docs/distill.md; default {RECIPE['hold'].walks}, 0: off)")
+    parser.add_argument("--engine-sentences", type=int, default=RECIPE["engine_sentences"],
+                        metavar="N", help="sentence-engine training sentences added per task and "
+                        f"sub-task (default {RECIPE['engine_sentences']}, 0: off)")
     parser.add_argument("--refine-rounds", type=int, default=r.rounds, metavar="N",
                         help="counterexample-guided refinement rounds after the first fit "
                         f"(default {r.rounds}; 0 turns it off; docs/distill.md)")
@@ -108,7 +116,10 @@ def training_configs(args: argparse.Namespace) -> tuple[Any, Any, Any]:
     """``(DataConfig, TrainConfig, RefineConfig | None)`` from :func:`add_training`'s options,
     range-checked (a bad value is a :class:`UsageError`). With ``--grounding 0`` no walk starts
     from an NL-initialised state (such walks need a grounded h0)."""
+    from dataclasses import replace
+
     from clare.distill.dataset import DataConfig
+    from clare.distill.hold import RECIPE
     from clare.distill.refine import RefineConfig
     from clare.distill.train import TrainConfig
     from clare.distill.walks import WalkConfig
@@ -119,6 +130,8 @@ def training_configs(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         raise UsageError("--threads, --walks and --max-steps must be >= 1")
     if args.refine_rounds < 0:
         raise UsageError("--refine-rounds must be >= 0")
+    if args.dwell_walks < 0 or args.engine_sentences < 0:
+        raise UsageError("--dwell-walks and --engine-sentences cannot be negative")
     if not 0 <= args.random_start <= 1:
         raise UsageError("--random-start must lie in [0, 1]")
     w = WalkConfig()
@@ -127,7 +140,10 @@ def training_configs(args: argparse.Namespace) -> tuple[Any, Any, Any]:
                            min_length=getattr(args, "min_length", w.min_length),
                            max_length=getattr(args, "max_length", w.max_length),
                            random_start=args.random_start if args.grounding > 0 else 0.0)
-        data = DataConfig(walks=walks, val_walks=args.val_walks)
+        # issue 12's recipe (clare.distill.hold.RECIPE): dwell walks and engine sentences
+        data = DataConfig(walks=walks, val_walks=args.val_walks,
+                          hold=replace(RECIPE["hold"], walks=args.dwell_walks),
+                          engine_sentences=args.engine_sentences)
         train = TrainConfig(
             seed=args.seed, batch_size=args.batch_size, lr=args.lr, max_steps=args.max_steps,
             budget=args.budget, eval_every=args.eval_every, patience=args.patience,

@@ -27,11 +27,13 @@ ARGS = ["--encoder", "hash-32", "--budget", "1000", "--max-steps", "40", "--walk
         "--depth", "2", "--epsilon", "0.1", "--delta", "0.1", "--robustness-steps", "50",
         "--refine-rounds", "1", "--seed", "0"]
 
-#: recorded on 418aaef (before issue 15's refactors), twice, the same both times
+#: first recorded on 418aaef (before issue 15's refactors; model sha256:d8f3cf06...cc27ed), which
+#: the refactors kept; re-recorded at the merge of issue 12's training recipe (dwell walks, engine
+#: sentences, refinement's dwell and sentence-start checks), which changes training on purpose
 GOLDEN = {
     "exit": 1,
-    "model": "sha256:d8f3cf061f782800bae0cbac1d6d4b44d845bd0b0eda3bc6579c725f73cc27ed",
-    "certificate": "3c04185497b440627d672627029e9380c1c3ae5636629ba5f0efbca730ac9483",
+    "model": "sha256:26d878a7b11631d79a698f6d44344e69a9fdadd9e02325339b96ad447703441c",
+    "certificate": "3383e447b516743b35ed41a6291e67cca4cc50af20bf4250e0a0c8886ba452e7",
 }
 
 _VOLATILE = ("created", "seconds", "extra", "clare_version")
