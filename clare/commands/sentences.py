@@ -24,7 +24,7 @@ HELP = "generate training and held-out sentences per sub-task (offline or via an
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from clare.dsl.llm.cli_support import add_backend_arguments
 
-    parser.add_argument("tasks", nargs="+", metavar="TASK_FILE", help="task files (.clare)")
+    parser.add_argument("tasks", nargs="*", metavar="TASK_FILE", help="task files (.clare)")
     parser.add_argument("-o", "--output", required=True, metavar="OUT.jsonl")
     parser.add_argument("--n", type=int, default=1000,
                         help="offline training sentences per label (default 1000)")
@@ -43,6 +43,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--transcript", metavar="PATH",
                         help="LLM transcript (default OUT.transcript.jsonl)")
     parser.add_argument("--json", action="store_true", help="print a summary as JSON")
+    parser.add_argument("--explore", type=int, default=0, metavar="N",
+                        help="exploration labels instead of task files (thesis 3.2): N training "
+                        "pairs, --heldout-n held-out pairs, --llm N more via the LLM "
+                        "(clare.explore)")
     add_backend_arguments(parser)
 
 
@@ -50,6 +54,12 @@ def run(args: argparse.Namespace) -> int:
     from clare.distill import sentences as engine
     from clare.dsl import load_task
 
+    if args.explore:
+        from clare.explore.sentences_cli import run as run_explore
+
+        return run_explore(args)
+    if not args.tasks:
+        raise UsageError("give task files, or --explore N for exploration labels")
     for f in args.tasks:
         if not Path(f).is_file():
             raise UsageError(f"no such task file: {f}")
