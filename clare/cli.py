@@ -35,6 +35,7 @@ COMMANDS: dict[str, str] = {
     "train-policy": "train_policy",
     "examples": "examples",
     "export": "export",
+    "decoder": "decoder",
 }
 
 #: one-line help, kept here so ``clare --help`` imports no command module.
@@ -55,6 +56,7 @@ SUMMARIES: dict[str, str] = {
     "train-policy": "train the learned sub-task policy with MAPPO (TorchRL)",
     "examples": "copy the bundled example tasks, environments and transcripts into a directory",
     "export": "export a distilled model as an ONNX bundle that runs without torch",
+    "decoder": "train, evaluate and query the semantic decoder D_phi (sentence -> ROI label)",
 }
 
 

@@ -1,0 +1,105 @@
+"""D_phi: an MLP from a sentence embedding to the four label heads (thesis 3.5.1, eq. 3.13).
+
+The trunk is ``Linear -> ReLU`` per hidden layer (:attr:`DecoderConfig.hidden`: ``(128,)``,
+``(128, 128)``, ``(256, 256)``, ...); four linear heads read its last layer: 100 grid-cell
+logits (multi-label, BCE), 3 confidence, 5 colour and 5 count logits (each CE). The loss is
+equation 3.13, ``a_spat BCE + b_conf CE + c_color CE + d_num CE``, equal weights by default.
+
+The grid's BCE is summed over the 100 cells (and averaged over the batch), like each CE is one
+per-sample loss: averaged over the cells too, the spatial term weighs 1/100 of a categorical
+one, and at the thesis's Adam 1e-4 the grid was not learnt at all (measured on 3,000 pairs:
+training-set centroid error 3.57 cells against the mean-grid baseline's 3.53).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+from torch import nn
+from torch.nn import functional as F  # noqa: N812
+
+from clare.errors import DistillError
+from clare.explore.labels import COLOURS, CONFIDENCES, COUNTS, GRID
+
+
+@dataclass(frozen=True)
+class DecoderConfig:
+    """D_phi's layout and training settings (thesis 3.5.1 defaults)."""
+
+    hidden: tuple[int, ...] = (128, 128)
+    lr: float = 1e-4
+    batch_size: int = 128
+    epochs: int = 750
+    a_spat: float = 1.0
+    b_conf: float = 1.0
+    c_color: float = 1.0
+    d_num: float = 1.0
+    seed: int = 0
+    #: not in the thesis (0 there): dropout after each hidden layer, Adam's L2 weight decay
+    dropout: float = 0.0
+    weight_decay: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.hidden or any(int(h) < 1 for h in self.hidden):
+            raise DistillError(f"hidden layers must be positive sizes, got {self.hidden}")
+        if self.lr <= 0 or self.batch_size < 1 or self.epochs < 1:
+            raise DistillError("lr must be > 0, batch size and epochs >= 1")
+        if not 0.0 <= self.dropout < 1.0 or self.weight_decay < 0:
+            raise DistillError("dropout must be in [0, 1), weight decay >= 0")
+        if min(self.a_spat, self.b_conf, self.c_color, self.d_num) < 0:
+            raise DistillError("loss weights cannot be negative")
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["hidden"] = list(self.hidden)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> DecoderConfig:
+        d = dict(d)
+        d["hidden"] = tuple(int(h) for h in d.get("hidden", (128, 128)))
+        return cls(**d)
+
+
+HEADS: dict[str, int] = {"roi": GRID * GRID, "confidence": len(CONFIDENCES),
+                         "colour": len(COLOURS), "count": len(COUNTS)}
+
+
+class DPhi(nn.Module):
+    """The decoder: ``forward(g) -> {head: logits}``."""
+
+    def __init__(self, dim: int, hidden: tuple[int, ...], dropout: float = 0.0) -> None:
+        super().__init__()
+        layers: list[nn.Module] = []
+        width = dim
+        for h in hidden:
+            layers += [nn.Linear(width, int(h)), nn.ReLU()]
+            if dropout:
+                layers.append(nn.Dropout(dropout))
+            width = int(h)
+        self.trunk = nn.Sequential(*layers)
+        self.heads = nn.ModuleDict({k: nn.Linear(width, n) for k, n in HEADS.items()})
+        self.dim = dim
+        self.hidden = tuple(int(h) for h in hidden)
+
+    def forward(self, g: torch.Tensor) -> dict[str, torch.Tensor]:
+        z = self.trunk(g)
+        return {k: head(z) for k, head in self.heads.items()}
+
+
+def loss_terms(out: dict[str, torch.Tensor], roi: torch.Tensor, conf: torch.Tensor,
+               colour: torch.Tensor, count: torch.Tensor) -> dict[str, torch.Tensor]:
+    """The four losses of equation 3.13 (each a mean over the batch; the BCE summed over the
+    cells)."""
+    bce = F.binary_cross_entropy_with_logits(out["roi"], roi, reduction="none").sum(dim=1)
+    return {"spat": bce.mean(),
+            "conf": F.cross_entropy(out["confidence"], conf),
+            "color": F.cross_entropy(out["colour"], colour),
+            "num": F.cross_entropy(out["count"], count)}
+
+
+def total_loss(terms: dict[str, torch.Tensor], cfg: DecoderConfig) -> torch.Tensor:
+    """Equation 3.13: the weighted sum of the four terms."""
+    return (cfg.a_spat * terms["spat"] + cfg.b_conf * terms["conf"]
+            + cfg.c_color * terms["color"] + cfg.d_num * terms["num"])
