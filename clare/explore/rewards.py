@@ -33,8 +33,9 @@ from clare.errors import SimulationError
 class RewardConfig:
     """The coefficients of equations 3.3-3.9 (defaults: a small, balanced setting)."""
 
-    #: (3.3) visit threshold theta_visit, in visits
-    theta_visit: float = 1.0
+    #: (3.3) visit threshold theta_visit, in visits (1.5: a cell's first visit, v = 1, is new,
+    #: nu = 0.38; its second, v = 2, is not, nu = 0.62)
+    theta_visit: float = 1.5
     #: (3.3) a cell is new when its visit level is below nu_min
     nu_min: float = 0.5
     #: (3.4) weight of the revisit penalty
@@ -95,9 +96,11 @@ def heading_reward(h: np.ndarray, nu: np.ndarray, cfg: RewardConfig) -> np.ndarr
     return cfg.alpha_head * np.asarray(h, dtype=np.float64) * is_new(nu, cfg)
 
 
-def shaping(n_team: int | np.ndarray, n_max: int, cfg: RewardConfig) -> np.ndarray:
-    """Equation 3.6."""
-    if n_max < 1:
+def shaping(n_team: int | np.ndarray, n_max: int | np.ndarray,
+            cfg: RewardConfig) -> np.ndarray:
+    """Equation 3.6 (elementwise over environments)."""
+    n_max = np.asarray(n_max, dtype=np.float64)
+    if np.any(n_max < 1):
         raise SimulationError("n_max must be >= 1")
     return np.exp(cfg.shaping_a * np.asarray(n_team, dtype=np.float64) / n_max) + cfg.shaping_b
 
@@ -110,9 +113,9 @@ def cover_reward(n_correct: np.ndarray, n_wrong: np.ndarray, a_exp: float,
 
 
 def team_cover(r_cover: np.ndarray) -> np.ndarray:
-    """Equation 3.8: every agent gets the team mean."""
+    """Equation 3.8: every agent gets the team mean (agents on the last axis)."""
     r = np.asarray(r_cover, dtype=np.float64)
-    return np.full(r.shape, r.mean())
+    return np.broadcast_to(r.mean(axis=-1, keepdims=True), r.shape).copy()
 
 
 def terminal_reward(velocity: np.ndarray, s: float, cfg: RewardConfig) -> np.ndarray:
@@ -134,19 +137,22 @@ class StepReward:
 
 
 def step_reward(visits: np.ndarray, h: np.ndarray, n_correct: np.ndarray,
-                n_wrong: np.ndarray, n_team: int, n_max: int, velocity: np.ndarray,
-                terminated: bool, s: float, cfg: RewardConfig,
-                language: bool = True) -> StepReward:
-    """One step's reward per agent from its cell's visit count (after the visit) and heading
-    potential, its newly covered targets, the team count and the team's termination.
-    ``language`` False drops the heading term (the no-prompt baseline of figure 3.6)."""
+                n_wrong: np.ndarray, n_team: int | np.ndarray, n_max: int | np.ndarray,
+                velocity: np.ndarray, terminated: bool | np.ndarray, s: float | np.ndarray,
+                cfg: RewardConfig, language: bool = True) -> StepReward:
+    """One step's reward per agent (agents on the last axis; any leading axes are
+    environments, with ``n_team``, ``n_max``, ``terminated`` and ``s`` one per environment):
+    from its cell's visit count (after the visit) and heading potential, its newly covered
+    targets, the team count and the team's termination. ``language`` False drops the heading
+    term (the no-prompt baseline of figure 3.6)."""
     nu = visit_level(visits, cfg)
-    live = 0.0 if terminated else 1.0
+    live = 1.0 - np.asarray(terminated, dtype=np.float64)[..., None]
     r_exp = live * explore_reward(nu, cfg)
     r_head = live * heading_reward(h, nu, cfg) if language else np.zeros_like(nu)
-    r_time = np.full(nu.shape, -live * cfg.time_penalty)
-    a_exp = float(shaping(n_team, n_max, cfg))
+    r_time = -live * cfg.time_penalty * np.ones_like(nu)
+    a_exp = shaping(n_team, n_max, cfg)[..., None]
     r_cov = team_cover(cover_reward(n_correct, n_wrong, a_exp, cfg))
-    r_term = terminal_reward(velocity, s, cfg) if terminated else np.zeros_like(nu)
+    s_ = np.asarray(s, dtype=np.float64)[..., None]
+    r_term = (1.0 - live) * terminal_reward(velocity, s_, cfg)
     return StepReward(r_exp, r_head, r_cov, r_term, r_time,
                       r_exp + r_head + r_cov + r_term + r_time)
