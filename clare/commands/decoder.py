@@ -140,7 +140,8 @@ def _train(args: argparse.Namespace) -> int:
     base = metrics.fit_baseline(train_pairs.targets)
     summary: dict = {"output": str(out), "encoder": enc.id, "train_pairs": len(tr),
                      "heldout_pairs": len(ho), "epochs": cfg.epochs,
-                     "train_seconds": round(hist.seconds, 1)}
+                     "train_seconds": round(hist.seconds, 1),
+                     "train_cpu_seconds": round(hist.cpu_seconds, 1)}
     if held_pairs is not None:
         summary["heldout"] = predict.evaluate(model, held_pairs.embeddings,
                                               held_pairs.targets).to_dict()
@@ -154,7 +155,8 @@ def _train(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=1))
     else:
         print(f"trained D_phi {list(cfg.hidden)} on {len(tr)} pairs ({enc.id}) in "
-              f"{hist.seconds:.1f} s; wrote {io.paths(out)[0]} and {io.paths(out)[1]}")
+              f"{hist.seconds:.1f} s ({hist.cpu_seconds:.1f} s CPU); wrote {io.paths(out)[0]} "
+              f"and {io.paths(out)[1]}")
         if "heldout" in summary:
             _table(summary["heldout"], summary["baseline"], len(ho))
     return 0

@@ -28,10 +28,13 @@ class History:
     val: tuple[float, ...]
     val_terms: tuple[dict[str, float], ...] = field(default=())
     seconds: float = 0.0
+    #: this process's CPU time over the training (what an idle machine's wall time approaches)
+    cpu_seconds: float = 0.0
 
     def to_dict(self) -> dict:
         return {"train": list(self.train), "val": list(self.val),
-                "val_terms": list(self.val_terms), "seconds": self.seconds}
+                "val_terms": list(self.val_terms), "seconds": self.seconds,
+                "cpu_seconds": self.cpu_seconds}
 
 
 def _tensors(p: Pairs) -> tuple[torch.Tensor, ...]:
@@ -74,7 +77,7 @@ def _train(cfg: DecoderConfig, data: Pairs, val: Pairs | None,
     g, roi, conf, colour, count = _tensors(data)
     n = len(data)
     tr, va, vt = [], [], []
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for epoch in range(cfg.epochs):
         model.train()
         order = torch.from_numpy(rng.permutation(n))
@@ -96,4 +99,5 @@ def _train(cfg: DecoderConfig, data: Pairs, val: Pairs | None,
         if progress is not None:
             progress(epoch, tr[-1], va[-1] if va else None)
     model.eval()
-    return model, History(tuple(tr), tuple(va), tuple(vt), time.perf_counter() - t0)
+    return model, History(tuple(tr), tuple(va), tuple(vt), time.perf_counter() - t0,
+                          time.process_time() - c0)
