@@ -169,7 +169,7 @@ def _table(s: dict, b: dict, n: int) -> None:
             ("colour accuracy", "colour_acc", "{:.1%}"),
             ("count accuracy", "count_acc", "{:.1%}"),
             ("confidence accuracy", "confidence_acc", "{:.1%}"))
-    print(f"held-out pairs: {n}")
+    print(f"pairs: {n}")
     print(f"  {'metric':32s} {'D_phi':>8s} {'baseline':>9s}")
     for name, key, fmt in rows:
         print(f"  {name:32s} {fmt.format(s[key]):>8s} {fmt.format(b[key]):>9s}")
