@@ -36,6 +36,7 @@ COMMANDS: dict[str, str] = {
     "examples": "examples",
     "export": "export",
     "sweep": "sweep",
+    "decoder": "decoder",
 }
 
 #: one-line help, kept here so ``clare --help`` imports no command module.
@@ -57,6 +58,7 @@ SUMMARIES: dict[str, str] = {
     "examples": "copy the bundled example tasks, environments and transcripts into a directory",
     "export": "export a distilled model as an ONNX bundle that runs without torch",
     "sweep": "run a grid of distill / verify / train-policy jobs on Ray (resumable)",
+    "decoder": "train, evaluate and query the semantic decoder D_phi (sentence -> ROI label)",
 }
 
 

@@ -31,7 +31,7 @@ HELP = "generate training and held-out sentences per sub-task (offline or via an
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from clare.dsl.llm.cli_support import add_backend_arguments
 
-    parser.add_argument("tasks", nargs="+", metavar="TASK_FILE", help="task files (.clare)")
+    parser.add_argument("tasks", nargs="*", metavar="TASK_FILE", help="task files (.clare)")
     from clare.commands.options import add_out
 
     add_out(parser, "OUT.jsonl", "the JSONL to write (required), or with --toml the paraphrase "
@@ -62,6 +62,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="with --toml: most answers asked for (default 3)")
     parser.add_argument("--force", action="store_true",
                         help="with --toml: add to a paraphrase file clare did not write")
+    parser.add_argument("--explore", type=int, default=0, metavar="N",
+                        help="exploration labels instead of task files (thesis 3.2): N training "
+                        "pairs, --heldout-n held-out pairs, --llm N more via the LLM "
+                        "(clare.explore)")
     add_backend_arguments(parser)
 
 
@@ -131,6 +135,14 @@ def run(args: argparse.Namespace) -> int:
     from clare.distill import sentences as engine
     from clare.dsl import load_task
 
+    if args.explore:
+        if not args.output:
+            raise UsageError("-o OUT.jsonl is required")
+        from clare.explore.sentences_cli import run as run_explore
+
+        return run_explore(args)
+    if not args.tasks:
+        raise UsageError("give task files, or --explore N for exploration labels")
     if args.toml:
         if len(args.tasks) != 1:
             raise UsageError("--toml takes one task file", hint="run it once per task file")
