@@ -41,9 +41,15 @@ TARGETS: dict[str, list[str]] = {
                               "tests/dsl/test_examples.py", "tests/dsl/test_properties.py"],
     "clare/automata/minimize.py": ["tests/automata/test_minimize.py"],
     "clare/verify/exhaustive.py": ["tests/verify/test_exhaustive.py",
-                                   "tests/verify/test_laws.py"],
+                                   "tests/verify/test_caught.py", "tests/verify/test_laws.py"],
     "clare/verify/statistical.py": ["tests/verify/test_statistical.py",
-                                    "tests/verify/test_laws.py"],
+                                    "tests/verify/test_caught.py", "tests/verify/test_laws.py"],
+    # the other checkers and the verdict (issue 17, h17b)
+    "clare/verify/robustness.py": ["tests/verify/test_robustness.py",
+                                   "tests/verify/test_caught.py"],
+    "clare/verify/extract.py": ["tests/verify/test_extract.py", "tests/verify/test_caught.py"],
+    "clare/verify/counterexample.py": ["tests/verify/test_counterexample.py",
+                                       "tests/verify/test_caught.py"],
 }
 
 

@@ -10,9 +10,25 @@ episode ended; counters (redundant switch presses, flag drops) are summed up to 
 from __future__ import annotations
 
 import statistics
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
+
+
+def accepting_mask(num_states: int, accepting: Iterable[int]) -> np.ndarray:
+    """``mask[q]``: state ``q`` is accepting. One entry more than there are states, False, so
+    that a tracker's unknown state (index -1) never counts as accepting."""
+    mask = np.zeros(num_states + 1, dtype=bool)
+    mask[list(accepting)] = True
+    return mask
+
+
+def full_task_success(world: np.ndarray, states: np.ndarray, accepting: np.ndarray) -> np.ndarray:
+    """Full-task success per environment (module docstring): the world's goal condition holds
+    (``world[envs]``) *and* every robot's automaton is in an accepting state (``states[envs,
+    robots]``, indices into ``accepting``, a mask from :func:`accepting_mask`)."""
+    return np.asarray(world, dtype=bool) & accepting[states].all(axis=1)
 
 
 @dataclass

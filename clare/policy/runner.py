@@ -22,7 +22,7 @@ import torch
 
 from clare.automata.automaton import Automaton
 from clare.errors import SimulationError
-from clare.policy.metrics import EpisodeBatch, summarize
+from clare.policy.metrics import EpisodeBatch, accepting_mask, full_task_success, summarize
 from clare.policy.scenarios import scenario_class
 from clare.policy.skills import OracleSkills
 from clare.policy.team_events import TeamEvents, linked
@@ -150,8 +150,7 @@ def _simulate(automaton: Automaton, config: SimConfig, tracker, render: bool,
                                   seed=config.seed + index)
         else:
             skills = controller(sc, automaton, layer)
-        accepting = np.zeros(automaton.num_states + 1, dtype=bool)  # index -1 -> last: False
-        accepting[list(automaton.accepting)] = True
+        accepting = accepting_mask(automaton.num_states, automaton.accepting)
         names = [s.name for s in automaton.states] + ["?"]
         q = layer.reset(n * sc.n_robots).reshape(n, sc.n_robots)
         if layer is not shadow:
@@ -174,7 +173,7 @@ def _simulate(automaton: Automaton, config: SimConfig, tracker, render: bool,
                 same = shadow.step(flat) == q.reshape(-1)
                 agree += int(same[live].sum())
                 compared += int(live.sum())
-            full = sc.success().cpu().numpy() & accepting[q].all(axis=1)
+            full = full_task_success(sc.success().cpu().numpy(), q, accepting)
             rec.update(
                 t,
                 full,

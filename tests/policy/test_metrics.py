@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from clare.policy.metrics import EpisodeBatch, summarize
+from clare.policy.metrics import EpisodeBatch, accepting_mask, full_task_success, summarize
 
 
 def _b(*bits: int) -> np.ndarray:
@@ -117,3 +117,37 @@ def test_counter_a_batch_never_reported_counts_zero_there():
     b = _batch(2, 4, [None, None])
     out = summarize([a, b])
     assert out["counters"] == {"c": {"mean": 3.0, "median": 2.0, "total": 12}}
+
+
+# -- full-task success: the world's goal AND every robot accepting (the runner's definition) ----
+
+
+def test_accepting_mask_marks_exactly_the_accepting_states_and_never_the_unknown_one():
+    mask = accepting_mask(4, [1, 3])
+    assert mask.dtype == bool and mask.tolist() == [False, True, False, True, False]
+    assert not mask[-1]  # a tracker's unknown state, index -1
+    assert accepting_mask(2, []).tolist() == [False, False, False]
+
+
+def test_full_task_success_needs_the_world_goal_and_every_robot_accepting():
+    accepting = accepting_mask(3, [2])
+    world = _b(1, 1, 0, 1, 1)
+    states = np.array([[2, 2], [2, 0], [2, 2], [0, 0], [2, -1]])
+    # env 0: goal, both accept; env 1: one robot not accepting; env 2: no goal;
+    # env 3: nobody accepting; env 4: one robot in the unknown state
+    assert full_task_success(world, states, accepting).tolist() == [True, False, False, False,
+                                                                    False]
+
+
+def test_full_task_success_of_hand_built_episodes_gives_their_lengths():
+    """Runner -> metrics on a hand-built 2-env, 2-robot episode: the success step is the first
+    step where the goal holds while both robots accept, not when either holds alone."""
+    accepting = accepting_mask(2, [1])
+    world = [_b(1, 0), _b(0, 0), _b(1, 1), _b(1, 1)]
+    states = [np.array([[0, 1], [1, 1]]), np.array([[1, 1], [1, 1]]),
+              np.array([[1, 1], [1, 0]]), np.array([[1, 1], [1, 1]])]
+    rec = EpisodeBatch(2, horizon=4)
+    for t, (w, q) in enumerate(zip(world, states, strict=True), start=1):
+        rec.update(t, full_task_success(w, q, accepting), {}, {})
+    assert rec.success.tolist() == [True, True]
+    assert rec.length.tolist() == [3, 4]
