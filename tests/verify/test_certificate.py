@@ -159,3 +159,63 @@ def test_reading_what_is_not_json_or_has_no_schema_is_a_clear_error(tmp_path):
     p.write_text("{}")
     with pytest.raises(SerializationError, match="x.json: not a clare.certificate/1 document"):
         certificate.read(p)
+
+
+# -- the per-start table and its summary, on hand-built verdicts (mutation survivors) ----------
+
+
+def _v(method: str, rows: list[dict] | None, failed: bool = False):
+    from clare.verify.counterexample import Counterexample, Verdict
+
+    counts = {} if rows is None else {"per_start": rows}
+    cex = Counterexample((), 0, "s0", "s1", ("s0",), method=method) if failed else None
+    return Verdict(method, {}, counts, cex, f"{method} statement")
+
+
+def test_per_start_merges_one_start_however_its_keys_are_ordered():
+    a = {"state": "explore", "sentence": "Look around."}
+    b = {"sentence": "Look around.", "state": "explore"}  # the same start, keys reordered
+    rows = certificate.per_start([_v("exhaustive", [{"start": a, "passed": True}]),
+                                  _v("statistical", [{"start": b, "passed": True}])])
+    assert rows == [{"start": a, "passed": True, "exhaustive": True, "statistical": True}]
+
+
+def test_per_start_of_a_failing_row_without_a_step_is_false_not_passed():
+    rows = certificate.per_start([_v("robustness", [{"start": None, "passed": False}])])
+    assert rows == [{"start": None, "passed": False, "robustness": False}]
+    assert rows[0]["robustness"] is False
+
+
+def test_per_start_skips_verdicts_without_a_per_start_table():
+    rows = certificate.per_start([_v("extraction", None),
+                                  _v("exhaustive", [{"start": None, "passed": True}])])
+    assert rows == [{"start": None, "passed": True, "exhaustive": True}]
+    assert certificate.per_start([_v("extraction", None)]) == []
+
+
+def test_summary_lists_only_the_failing_methods_of_a_start_comma_separated(
+        flag_return_automaton):
+    start = {"state": "explore", "sentence": "Look around."}
+    verdicts = [_v("exhaustive", [{"start": start, "passed": False, "step": 2}], failed=True),
+                _v("statistical", [{"start": start, "passed": True}]),
+                _v("robustness", [{"start": start, "passed": False, "step": 7}], failed=True)]
+    cert = certificate.certificate(flag_return_automaton, verdicts)
+    assert certificate.summary(cert).splitlines()[-2:] == [
+        "  1 of 1 start(s) failed:",
+        "    'explore' from 'Look around.': exhaustive at step 2, robustness at step 7"]
+
+
+def test_summary_of_a_certificate_without_a_starts_table(flag_return_automaton):
+    cert = certificate.certificate(flag_return_automaton, [_v("exhaustive", None)])
+    del cert["starts"]  # certificates written before the table existed
+    assert certificate.summary(cert).splitlines()[1:] == [
+        "  ok    exhaustive: exhaustive statement"]
+
+
+def test_a_certificate_that_cannot_be_written_says_so(tmp_path):
+    from clare.errors import UsageError
+
+    blocker = tmp_path / "file"
+    blocker.write_text("x", encoding="utf-8")
+    with pytest.raises(UsageError, match=r"^cannot write the certificate "):
+        certificate.write({"schema": certificate.SCHEMA}, blocker / "c.json")
