@@ -11,6 +11,7 @@ Not part of CI (minutes per module on 2 cores). Needs ``pip install -e '.[test,d
 
     python benchmarks/mutation.py clare/policy/metrics.py clare/verify/certificate.py
     python benchmarks/mutation.py --list
+    python benchmarks/mutation.py --rerun-survivors clare/verify/certificate.py  # after new tests
 
 A score counts killed and timed-out mutants over all mutants (mutmut's own definition);
 docs/benchmarks.md, *Mutation testing*, lists the measured scores and why each survivor is
@@ -33,23 +34,29 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: module -> the tests that exercise it (mutmut runs only the tests that reach a mutant)
 TARGETS: dict[str, list[str]] = {
-    "clare/policy/metrics.py": ["tests/policy/test_metrics.py", "tests/policy/test_runner.py"],
+    # metrics.py: its own hand-built-episode tests (test_runner.py simulates VMAS per mutant)
+    "clare/policy/metrics.py": ["tests/policy/test_metrics.py"],
     "clare/verify/certificate.py": ["tests/verify/test_certificate.py"],
     "clare/automata/canonical.py": ["tests/automata/test_canonical.py"],
     "clare/automata/equivalence.py": ["tests/automata/test_equivalence.py"],
     "clare/dsl/compiler.py": ["tests/dsl/test_compiler.py", "tests/dsl/test_diagnostics.py",
                               "tests/dsl/test_examples.py", "tests/dsl/test_properties.py"],
     "clare/automata/minimize.py": ["tests/automata/test_minimize.py"],
+    # the checkers and the verdict (issue 17, h17b): each checker's own tests and the planted
+    # faults of test_caught; not test_laws, whose one Hypothesis law over all four checkers
+    # costs 18 s a mutant on an idle machine (minutes under load)
     "clare/verify/exhaustive.py": ["tests/verify/test_exhaustive.py",
-                                   "tests/verify/test_caught.py", "tests/verify/test_laws.py"],
+                                   "tests/verify/test_caught.py"],
     "clare/verify/statistical.py": ["tests/verify/test_statistical.py",
-                                    "tests/verify/test_caught.py", "tests/verify/test_laws.py"],
-    # the other checkers and the verdict (issue 17, h17b)
+                                    "tests/verify/test_caught.py"],
     "clare/verify/robustness.py": ["tests/verify/test_robustness.py",
                                    "tests/verify/test_caught.py"],
     "clare/verify/extract.py": ["tests/verify/test_extract.py", "tests/verify/test_caught.py"],
     "clare/verify/counterexample.py": ["tests/verify/test_counterexample.py",
                                        "tests/verify/test_caught.py"],
+    # the one least-used-transition walk generator (issue 15 item 5): its pinned seeds and laws
+    "clare/automata/walks.py": ["tests/verify/test_walk_generator.py",
+                                "tests/verify/test_statistical.py"],
 }
 
 
@@ -74,7 +81,7 @@ def _mutmut(work: Path, *args: str, timeout: float | None = None) -> str:
 
 
 def run_module(module: str, tests: list[str], children: int, timeout: float,
-               out_dir: Path) -> dict:
+               out_dir: Path, only: list[str] | None = None) -> dict:
     with tempfile.TemporaryDirectory(prefix="clare-mutmut-") as tmp:
         work = Path(tmp)
         ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
@@ -83,12 +90,13 @@ def run_module(module: str, tests: list[str], children: int, timeout: float,
         text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
         (work / "pyproject.toml").write_text(text + _section(module, tests), encoding="utf-8")
         t0 = time.perf_counter()
-        _mutmut(work, "run", "--max-children", str(children), timeout=timeout)
+        _mutmut(work, "run", "--max-children", str(children), *(only or []), timeout=timeout)
         seconds = time.perf_counter() - t0
         _mutmut(work, "export-cicd-stats")
         stats = json.loads((work / "mutants" / "mutmut-cicd-stats.json").read_text())
-        names = [line.split(":")[0].strip()
-                 for line in _mutmut(work, "results").splitlines() if ":" in line]
+        rows = [line.split(":", 1) for line in _mutmut(work, "results").splitlines()
+                if ":" in line]
+        names = [n.strip() for n, status in rows if status.strip() != "not checked"]
         diffs = [f"== {n}\n{_mutmut(work, 'show', n)}" for n in names]
     killed = stats["killed"] + stats["timeout"]
     total = stats["total"]
@@ -97,6 +105,8 @@ def run_module(module: str, tests: list[str], children: int, timeout: float,
               "not_killed": {k: stats[k] for k in ("survived", "no_tests", "suspicious",
                                                     "skipped", "segfault") if stats.get(k)},
               "survivors": names, "seconds": round(seconds, 1)}
+    if only is not None:  # only the survivors of an earlier run: its killed ones stay killed
+        result["rerun_of"] = len(only)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / (module.replace("/", ".") + ".txt")).write_text("\n".join(diffs) + "\n",
                                                                  encoding="utf-8")
@@ -110,6 +120,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--children", type=int, default=2, help="parallel mutmut workers")
     ap.add_argument("--timeout", type=float, default=1800, help="seconds per module at most")
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "mutation")
+    ap.add_argument("--rerun-survivors", action="store_true",
+                    help="mutate again only the survivors recorded in --out's scores.json (after "
+                    "tests were added: tests only added cannot let a killed mutant live)")
     args = ap.parse_args(argv)
     if args.list:
         for module, tests in TARGETS.items():
@@ -120,7 +133,19 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"no tests configured for {unknown}; targets: {sorted(TARGETS)}")
     path = args.out / "scores.json"
     for module in args.modules or list(TARGETS):
-        r = run_module(module, TARGETS[module], args.children, args.timeout, args.out)
+        before = json.loads(path.read_text()).get(module) if args.rerun_survivors else None
+        if args.rerun_survivors and not before:
+            ap.error(f"no earlier run of {module} in {path}")
+        only = before["survivors"] if before else None
+        if before and not only:
+            print(f"{module}: no survivors to rerun")
+            continue
+        r = run_module(module, TARGETS[module], args.children, args.timeout, args.out, only)
+        if before:
+            r["killed"] = before["total"] - len(r["survivors"])
+            r["total"] = before["total"]
+            r["score"] = round(r["killed"] / r["total"], 4) if r["total"] else None
+            r["first_run"] = {k: before[k] for k in ("killed", "total", "score", "seconds")}
         print(f"{module}: {r['killed']}/{r['total']} killed ({100 * (r['score'] or 0):.1f}%), "
               f"{len(r['survivors'])} not killed, {r['seconds']:.0f} s", flush=True)
         scores = json.loads(path.read_text()) if path.exists() else {}

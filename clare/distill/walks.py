@@ -16,7 +16,8 @@ Three kinds of walk widen this to cover what the verifier (and a robot) feeds a 
 (docs/distill.md, *Robustness*): a fraction ``runs`` of the walks repeats the previous event
 vector exactly with probability 1 - 1/run_mean at each step (long runs of one vector: without
 them a GRU drifts under a held input); a fraction ``spread`` moves like
-:mod:`clare.verify.walks` (least-used transition of the walk first, unread events fair coins);
+:mod:`clare.automata.walks` (least-used transition of the walk first, the same step the
+verifier's walks and the Hypothesis strategy take; unread events fair coins);
 a fraction ``long`` is longer than ``max_length`` (up to ``long_length``).
 
 Walk lengths are uniform in [min_length, max_length] (long walks: max_length + 1 ..
@@ -36,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from clare.automata.automaton import Automaton
+from clare.automata.walks import TransitionTables, least_used_step, rng_choosers
 from clare.errors import DistillError
 
 
@@ -177,14 +179,15 @@ class Sampler:
         self.free[self.read_pos] = False
         class_of = np.asarray(a.alphabet.class_of)
         self.class_of = class_of
-        self.minterms = [np.flatnonzero(class_of == c) for c in range(a.alphabet.size)]
         self.table = np.asarray(a.table)
         self.reach = reachable(a)
         self.loops = [np.flatnonzero(self.table[q] == q) for q in range(a.num_states)]
-        # targets[q]: the successors of q; to[q][t]: the classes taking q to t
-        self.targets = [sorted({int(t) for t in self.table[q]}) for q in range(a.num_states)]
-        self.to = [{t: np.flatnonzero(self.table[q] == t) for t in self.targets[q]}
-                   for q in range(a.num_states)]
+        #: the least-used-transition tables (clare.automata.walks), for the *spread* walks;
+        #: ``targets[q]``: the successors of q, ``to[q][t]``: the classes taking q to t
+        self.tables = TransitionTables(a)
+        self.minterms = self.tables.minterms
+        self.targets = self.tables.targets
+        self.to = self.tables.to
 
     def classify(self, v: np.ndarray) -> int:
         """The alphabet class of one family event vector."""
@@ -238,6 +241,7 @@ def _walks_one(
     in_runs = rng.random(n) < config.runs
     spread = rng.random(n) < config.spread
     repeat = 1.0 - 1.0 / config.run_mean
+    choosers = rng_choosers(rng)
     for k in range(n):
         q = int(rng.choice(s.reach)) if starts_random[k] else a.initial
         states[k, 0] = q
@@ -247,11 +251,7 @@ def _walks_one(
                 events[k, t] = events[k, t - 1]  # the same vector again: a run
                 c = s.classify(events[k, t])
             elif spread[k]:  # the verifier's moves: least-used transition of this walk
-                tg = s.targets[q]
-                u = np.array([used.get((q, x), 0) for x in tg], dtype=np.float64)
-                x = tg[int(np.argmin(u + rng.random(len(tg)) * 0.5))]
-                used[(q, x)] = used.get((q, x), 0) + 1
-                c = int(rng.choice(s.to[q][x]))
+                _, c = least_used_step(s.tables, q, used, *choosers)
                 events[k, t] = s.vector(c, rng, 0.0)
             else:
                 loops = s.loops[q]

@@ -42,7 +42,7 @@ from clare.verify.sul import Start
 
 
 @dataclass(frozen=True)
-class Extraction:
+class ExtractedMachine:
     """The learned machine as an :class:`Automaton` (states named by their decoded output) and
     the verdict (its counterexample is a real one, confirmed on the system)."""
 
@@ -234,7 +234,7 @@ def extract(
     extra_states: int = settings.EXTRA_STATES,
     conformance_words: int = settings.CONFORMANCE_WORDS,
     seed: int = settings.SEED,
-) -> Extraction:
+) -> ExtractedMachine:
     """Run L* on the system (module docstring).
 
     - ``pair``: the spec and the system; ``start``: where every query starts (``None``: the
@@ -287,7 +287,7 @@ def extract(
         ),
         extra={"extracted_states": [s.name for s in automaton.states]},
     )
-    return Extraction(automaton, verdict, outputs)
+    return ExtractedMachine(automaton, verdict, outputs)
 
 
 def check(pair: Pair, start: Start | None = None, max_rounds: int = 50,
@@ -378,3 +378,9 @@ def _cover(on: list[int], n: int) -> list[tuple[int, int]]:
         chosen.append(best)
         left -= covers[best]
     return chosen
+
+
+#: the name this class had before it was renamed, so that one name means one thing
+#: (``clare.dsl.Extraction`` is the task code extracted from an LLM's answer); kept only so that
+#: code written against it still imports, to be removed once nothing does
+Extraction = ExtractedMachine

@@ -34,7 +34,7 @@ def run(
     pair: Pair,
     config: SuiteConfig = DEFAULTS,
     sentences: dict[str, list[str]] | None = None,
-    extractions: list[extract.Extraction] | None = None,
+    extractions: list[extract.ExtractedMachine] | None = None,
 ) -> list[Verdict]:
     """Exhaustive, statistical, robustness (and extraction when asked) on ``pair``, each from
     every start of :func:`starts_for` (``sentences``: state name -> sentences for NL

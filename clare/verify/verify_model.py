@@ -8,7 +8,7 @@ from typing import Any
 
 from clare.errors import UsageError
 from clare.verify import certificate
-from clare.verify.extract import Extraction
+from clare.verify.extract import ExtractedMachine
 from clare.verify.pair import Pair
 from clare.verify.suite import SuiteConfig, run
 from clare.verify.tracker import TrackerSUL
@@ -21,7 +21,7 @@ def verify_tracker(
     sentences: dict[str, list[str]] | None = None,
     tasks: Sequence[str] | None = None,
     sentences_by_task: dict[str, dict[str, list[str]]] | None = None,
-) -> tuple[dict[str, Any], dict[str, Extraction]]:
+) -> tuple[dict[str, Any], dict[str, ExtractedMachine]]:
     """Run the suite on each automaton of ``tracker``'s family (or only ``tasks``); returns the
     certificate bundle and the extracted machines by automaton name. ``sentences`` (state ->
     sentences, every automaton) or ``sentences_by_task`` (automaton name -> that) are the
@@ -38,7 +38,7 @@ def verify_tracker(
     certs, extracted = [], {}
     for a in automata:
         pair = Pair(a, TrackerSUL(tracker, a))
-        found: list[Extraction] = []
+        found: list[ExtractedMachine] = []
         given = sentences if sentences_by_task is None else sentences_by_task.get(a.name)
         verdicts = run(pair, config, given, found)
         if found:

@@ -158,7 +158,7 @@ def undertrained_gru() -> TinyGRU:
 def draw_one_fault(data: st.DataObject) -> tuple[Automaton, DFASUL]:
     """A random automaton and its DFA system with one transition redirected (maybe to where it
     already went, so maybe no fault at all)."""
-    a = data.draw(cst.automata(max_states=4, max_events=2))
+    a = data.draw(cst.automata(max_states=4, max_events=2, descriptions=None))
     q = data.draw(st.integers(0, a.num_states - 1))
     c = data.draw(st.integers(0, a.alphabet.size - 1))
     wrong = data.draw(st.integers(0, a.num_states - 1))

@@ -25,7 +25,7 @@ def test_extraction_of_an_exact_emulator_is_the_spec(flag_return_automaton):
 @settings(max_examples=20, deadline=None)
 @given(st.data())
 def test_extraction_agrees_exactly_when_the_system_is_the_spec(data):
-    a = data.draw(cst.automata(max_states=4, max_events=2))
+    a = data.draw(cst.automata(max_states=4, max_events=2, descriptions=None))
     x = extract.extract(Pair(a, DFASUL(a)))
     assert x.verdict.passed
     assert x.difference(a) is None

@@ -18,7 +18,7 @@ from .conftest import brute_force_shortest, draw_one_fault
 # 3-state automata over 2 events: 60 draws cover the shapes (sinks, loops, several
 # accepting states) the four checkers treat differently
 @settings(max_examples=60, deadline=None)
-@given(cst.automata(max_states=3, max_events=2))
+@given(cst.automata(max_states=3, max_events=2, descriptions=None))
 def test_no_checker_reports_a_counterexample_on_an_exact_system(a):
     for sut in (DFASUL(a), DFAEmulator(a).sul()):
         pair = Pair(a, sut)

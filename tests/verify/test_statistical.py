@@ -53,3 +53,87 @@ def test_walks_cover_every_transition_and_follow_the_spec(flag_return_automaton)
     assert seen == reachable
     # the event the spec does not read is drawn as noise, about half the time
     assert 0.3 < words[..., a.events.index("spotted_enemy")].sum() / lengths.sum() < 0.7
+
+
+# -- what a verdict records (mutation survivors of clare.verify.statistical) -------------------
+
+
+def test_sample_size_refuses_every_bound_outside_the_open_unit_interval():
+    for eps, delta in [(0, 0.1), (1, 0.1), (0.1, 0), (0.1, 1), (-0.5, 0.1), (0.1, 1.5)]:
+        with pytest.raises(UsageError, match="epsilon and delta must lie in"):
+            statistical.sample_size(eps, delta)
+    assert statistical.sample_size(0.5, 0.5) == math.ceil(math.log(2) / 0.5) == 2
+
+
+def test_verdict_records_its_parameters_counts_and_statement_exactly(flag_return_automaton):
+    a = flag_return_automaton
+    pair = Pair(a, DFASUL(a))
+    n = statistical.sample_size(0.1, 0.1)  # 24 words
+    v = statistical.check(pair, epsilon=0.1, delta=0.1, max_length=12, starts=[None, None],
+                          seed=3, noise=0.25, batch=5, mean_length=None)
+    per = math.ceil(n / 2)
+    sampler = WalkSampler(pair, noise=0.25)
+    assert v.parameters == {
+        "epsilon": 0.1, "delta": 0.1, "samples_required": 2 * per, "mean_length": None,
+        "max_length": 12, "run_fraction": 0.0, "run_mean": statistical.settings.RUN_MEAN,
+        "noise": 0.25, "seed": 3,
+        "distribution": sampler.describe(12) + f"; {per} words from each of 2 start(s)",
+        "starts": [None, None]}
+    assert v.counts["words"] == 2 * per and v.counts["unconfirmed"] == 0
+    assert v.counts["per_start"] == [{"start": None, "words": per, "passed": True,
+                                      "step": None}] * 2
+    # the steps are the drawn lengths: batches of 5 from seed 3, start by start
+    rng = np.random.default_rng(3)
+    steps = 0
+    for _ in range(2):
+        left = per
+        while left > 0:
+            b = min(5, left)
+            steps += int(sampler.sample(b, 12, rng, a.initial)[1].sum())
+            left -= b
+    assert v.counts["steps"] == steps
+    assert v.statement == ("under P, the probability that a word is decoded wrongly at some "
+                           f"step is at most 0.1, with confidence 0.9 ({2 * per} words drawn, "
+                           "none failed)")
+    assert v.passed and v.method == "statistical"
+
+
+def test_distribution_names_the_share_in_runs_only_when_there_are_runs(flag_return_automaton):
+    a = flag_return_automaton
+    pair = Pair(a, DFASUL(a))
+    plain = WalkSampler(pair).describe(40, mean_length=8)
+
+    def dist(**kw):
+        v = statistical.check(pair, 0.2, 0.2, max_length=40, starts=[None], mean_length=8, **kw)
+        return v.parameters["distribution"]
+
+    assert dist(run_fraction=0.5, run_mean=4) == (
+        f"{plain}; a share 0.5 of the words in runs (mean 4); 9 words from each of 1 start(s)")
+    assert dist(run_fraction=0.0, run_mean=4) == f"{plain}; 9 words from each of 1 start(s)"
+    assert dist(run_fraction=0.5, run_mean=1) == f"{plain}; 9 words from each of 1 start(s)"
+    v = statistical.check(pair, 0.2, 0.2, max_length=40, starts=[None], mean_length=8,
+                          run_fraction=0.5, run_mean=4)
+    assert v.parameters["run_fraction"] == 0.5 and v.parameters["mean_length"] == 8
+
+
+def test_a_failing_start_stops_early_and_the_earliest_counterexample_is_reported(
+        flag_return_automaton):
+    from clare.verify.sul import Start
+
+    a = flag_return_automaton
+    sut = DFASUL(a, corrupt={("navigate_home", 5): "idle_at_base"})
+    pair = Pair(a, sut)
+    v = statistical.check(pair, epsilon=1e-2, delta=1e-2, max_length=30,
+                          starts=[None, Start("navigate_home")], batch=64)
+    rows = v.counts["per_start"]
+    assert [r["passed"] for r in rows] == [False, False]
+    # from navigate_home the fault is one step away; the reported one is the earliest
+    assert rows[1]["step"] == 1 and rows[0]["step"] >= 2
+    assert v.counterexample.step == 1 and v.counterexample.start == Start("navigate_home")
+    # a start stops at the batch that found its fault: fewer words than N/2
+    assert all(r["words"] % 64 == 0 and r["words"] < math.ceil(
+        statistical.sample_size(1e-2, 1e-2) / 2) for r in rows)
+    assert v.counts["words"] == sum(r["words"] for r in rows)
+    assert statistical.counterexample(pair, 1e-2, 1e-2, max_length=30,
+                                      starts=[None, Start("navigate_home")],
+                                      batch=64) == v.counterexample

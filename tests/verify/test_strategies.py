@@ -10,7 +10,7 @@ from clare.verify import strategies as cst
 
 
 @settings(max_examples=50, deadline=None)
-@given(cst.automata())
+@given(cst.automata(max_states=4, max_events=3, descriptions=None))
 def test_random_automata_are_valid_deterministic_automata(a):
     table = a.table  # lowering checks that exactly one edge fires for every event vector
     assert table.shape == (a.num_states, a.alphabet.size)
@@ -32,7 +32,7 @@ def test_random_task_files_compile_to_the_automaton_they_describe(pair, data):
 @settings(max_examples=40, deadline=None)
 @given(st.data())
 def test_walks_take_only_transitions_of_the_automaton(data):
-    a = data.draw(cst.automata())
+    a = data.draw(cst.automata(max_states=4, max_events=3, descriptions=None))
     word = data.draw(cst.walks(a, max_length=12, events=a.events + ("other",)))
     assert 1 <= len(word) <= 12
     assert all(set(step) <= set(a.events) | {"other"} for step in word)
@@ -42,7 +42,7 @@ def test_walks_take_only_transitions_of_the_automaton(data):
 @settings(max_examples=30, deadline=None)
 @given(st.data())
 def test_event_strategies_have_the_automatons_shape(data):
-    a = data.draw(cst.automata())
+    a = data.draw(cst.automata(max_states=4, max_events=3, descriptions=None))
     v = data.draw(cst.event_vectors(a))
     assert v.dtype == bool and v.shape == (len(a.events),)
     assert data.draw(cst.event_sets(a)) <= set(a.events)
@@ -82,7 +82,7 @@ def _least_used_order_holds(a, word) -> bool:
 @settings(max_examples=200, deadline=None, database=None, derandomize=True)
 @given(st.data())
 def test_walks_take_a_least_used_transition_of_the_state_they_are_in(data):
-    a = data.draw(cst.automata(max_states=4, max_events=2))
+    a = data.draw(cst.automata(max_states=4, max_events=2, descriptions=None))
     word = data.draw(cst.walks(a, max_length=12))
     assert _least_used_order_holds(a, word)
 

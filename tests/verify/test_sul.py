@@ -27,7 +27,7 @@ def _outputs(sul, vectors, start=None):
 @settings(max_examples=40, deadline=None)
 @given(st.data())
 def test_dfa_sul_and_emulator_reproduce_automaton_runs(data):
-    a = data.draw(cst.automata())
+    a = data.draw(cst.automata(max_states=4, max_events=3, descriptions=None))
     word = data.draw(cst.words(a, max_length=10))
     vectors = a.vectors(word)
     expected = a.run(word)
