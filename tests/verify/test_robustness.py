@@ -91,3 +91,101 @@ def test_nl_initialisation_to_the_wrong_state_is_a_step_zero_counterexample(
     cex = verdict.counterexample
     assert cex.step == 0 and cex.word == () and cex.got == "explore"
     assert cex.expected == "navigate_home"
+
+
+# -- what a verdict records, and the sentence files' errors (mutation survivors) --------------
+
+
+def test_verdict_records_parameters_counts_and_statement_exactly(flag_return_automaton):
+    from clare.verify.walks import WalkSampler
+
+    a = flag_return_automaton
+    pair = Pair(a, DFASUL(a))
+    v = robustness.check(pair, steps=40, words_per_start=3, starts=[None, Start("explore")],
+                         seed=5, noise=0.2, dwell_mean=4.0)
+    assert v.passed and v.method == "robustness"
+    base = WalkSampler(pair, noise=0.2).describe(40, 40)
+    assert v.parameters == {
+        "steps": 40, "words_per_start": 3, "seed": 5, "noise": 0.2, "dwell_mean": 4.0,
+        "distribution": base + "; as many again in runs of geometric length, mean 4",
+        "starts": [None, {"state": "explore", "sentence": None}]}
+    assert v.counts["words"] == 12 and v.counts["steps"] == 480
+    assert v.counts["unconfirmed"] == 0
+    assert v.counts["h_norm"] == {"first": 0.0, "max": 0.0, "last": 0.0}  # no float state
+    assert v.counts["per_start"] == [
+        {"start": None, "words_agreeing": 6, "first_divergence": None, "passed": True,
+         "step": None},
+        {"start": {"state": "explore", "sentence": None}, "words_agreeing": 6,
+         "first_divergence": None, "passed": True, "step": None}]
+    assert v.statement == ("3 coverage walks and 3 dwell walks (runs of mean 4) of 40 steps "
+                           "from each of 2 start(s) are decoded as the spec's state at every step")
+
+
+@pytest.mark.parametrize("dwell_mean", [None, 1.0])
+def test_no_dwell_walks_without_a_dwell_mean_above_one(flag_return_automaton, dwell_mean):
+    from clare.verify.walks import WalkSampler
+
+    a = flag_return_automaton
+    pair = Pair(a, DFASUL(a))
+    v = robustness.check(pair, steps=20, words_per_start=2, starts=[None],
+                         dwell_mean=dwell_mean)
+    assert v.counts["words"] == 2 and v.counts["steps"] == 40
+    assert v.parameters["dwell_mean"] is None
+    assert v.parameters["distribution"] == WalkSampler(pair).describe(20, 20)
+    assert v.statement.startswith("2 coverage walks of 20 steps from each of 1 start(s)")
+
+
+def test_hidden_state_norms_are_recorded_at_the_first_and_last_step_and_their_max(
+        flag_return_automaton):
+    a = flag_return_automaton
+    v = robustness.check(Pair(a, DFAEmulator(a).sul()), steps=30, words_per_start=2,
+                         starts=[None], dwell_mean=None)
+    assert v.passed
+    # the emulator's hidden state is a one-hot of the spec's state: norm 1 at every step
+    assert v.counts["h_norm"] == {"first": 1.0, "max": 1.0, "last": 1.0}
+
+
+def test_a_divergent_start_counts_its_agreeing_words_and_the_earliest_divergence(
+        flag_return_automaton):
+    a = flag_return_automaton
+    pair = Pair(a, DriftingSUL(a, after=25))
+    v = robustness.check(pair, steps=30, words_per_start=2, starts=[None], dwell_mean=None)
+    (row,) = v.counts["per_start"]
+    assert row == {"start": None, "words_agreeing": 0, "first_divergence": 25, "passed": False,
+                   "step": 25}
+    assert v.counterexample.step == 25 and v.counterexample.method == "robustness"
+    assert not robustness.check(pair, steps=20, words_per_start=2, starts=[None]).counts[
+        "per_start"][0]["first_divergence"]
+
+
+def test_sentence_files_errors_name_the_file_the_place_and_the_fix(tmp_path):
+    def err(text: str, name: str = "s.txt") -> str:
+        p = tmp_path / name
+        p.write_text(text, encoding="utf-8")
+        with pytest.raises(UsageError) as e:
+            robustness.load_sentences(p)
+        return str(e.value)
+
+    assert err('{"explore": ["a",\n  ]}', "j.json").startswith(f"{tmp_path / 'j.json'}:2:3: "
+                                                              "invalid JSON: ")
+    assert err('{"explore": "not a list"}', "k.json") == (
+        f"{tmp_path / 'k.json'}: expected an object mapping state names to lists of strings")
+    assert err('{"explore": [1]}', "l.json").endswith("lists of strings")
+    assert err("explore: ok\n: no state\n").startswith(f"{tmp_path / 's.txt'}:2:1: expected "
+                                                       "'state: sentence'")
+    assert err("explore:   \n").startswith(f"{tmp_path / 's.txt'}:1:1: ")
+    missing = tmp_path / "none.txt"
+    with pytest.raises(UsageError) as e:
+        robustness.load_sentences(missing)
+    assert str(e.value).startswith(f"{missing}: cannot read sentences file (")
+
+
+def test_sentence_text_lines_are_stripped_and_grouped_by_state(tmp_path):
+    p = tmp_path / "s.txt"
+    p.write_text("  # a comment\n explore :  Look around. \nexplore: Search.\n\n"
+                 "home: Go: now.\n", encoding="utf-8")
+    assert robustness.load_sentences(p) == {"explore": ["Look around.", "Search."],
+                                            "home": ["Go: now."]}
+    j = tmp_path / "s.json"
+    j.write_text('  {"explore": ["Look around."], "2": []}', encoding="utf-8")
+    assert robustness.load_sentences(j) == {"explore": ["Look around."], "2": []}
