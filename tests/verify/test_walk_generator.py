@@ -132,3 +132,23 @@ def test_transition_tables_list_each_states_successors_and_the_classes_leading_t
     class_of = np.asarray(a.alphabet.class_of)
     for c, m in enumerate(tb.minterms):
         assert (class_of[m] == c).all() and len(m) == tb.num_minterms[c]
+
+
+@pytest.mark.parametrize("name", ["flag_return", "three_switches"])
+def test_vectorised_walks_take_a_least_used_transition_of_the_state_they_are_in(name):
+    """The law of P along each word's own path: every step takes, among the transitions of the
+    state it is in, one this word has used least (a transition leaving the state's strongly
+    connected component counting as used once from the start)."""
+    a = _load(name)
+    s = WalkSampler(Pair(a, DFASUL(a)))
+    tb = s.tables
+    words, lengths = s.sample(100, 30, np.random.default_rng(7), a.initial, min_length=30)
+    local = [a.events.index(e) for e in a.events]
+    for w, n in zip(words, lengths, strict=True):
+        path = a.run(list(w[:n, local]))
+        used = tb.exits.astype(np.int64).copy()
+        for q, t in zip(path[:-1], path[1:], strict=True):
+            assert used[q, t] == min(used[q, u] for u in tb.targets[q])
+            used[q, t] += 1
+    assert {int(q) for w, n in zip(words, lengths, strict=True)
+            for q in a.run(list(w[:n, local]))} == set(range(a.num_states))
