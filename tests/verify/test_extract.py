@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -43,3 +44,105 @@ def test_extracted_machine_of_a_corrupted_model_shows_the_fault(flag_return_auto
     path = x.automaton.run([set(s) for s in cex.word])
     assert x.outputs[path[-1]] == cex.got
     assert x.difference(a) == list(cex.word)
+
+
+# -- the verdict, the extracted automaton and its guards, exactly (mutation survivors) ---------
+
+
+def test_extraction_verdict_records_parameters_counts_and_statement(flag_return_automaton):
+    from clare.verify.sul import Start
+
+    a = flag_return_automaton
+    x = extract.extract(Pair(a, DFASUL(a)), start=Start("explore"), max_rounds=7,
+                        extra_states=1, conformance_words=4, seed=2)
+    v = x.verdict
+    assert v.passed and v.method == "extract"
+    assert v.parameters == {
+        "algorithm": "L* (Angluin 1987, AALpy), Moore outputs = decoded state",
+        "conformance": "W-method, 1 extra state(s), then 4 statistical words after every "
+                       "state's access word",
+        "extra_states": 1, "conformance_words": 4,
+        "start": {"state": "explore", "sentence": None}, "max_rounds": 7}
+    states = len(extract.access_words(Pair(a, DFASUL(a)), Start("explore")))
+    assert v.counts["extracted_states"] == a.num_states == x.automaton.num_states
+    assert v.counts["conformance_walks"] == 4 * states
+    assert v.counts["rounds"] >= 1 and v.counts["refuted_hypotheses"] == v.counts["rounds"] - 1
+    assert v.counts["membership_queries"] > 0 and v.counts["steps"] > 0
+    assert v.counts["conformance_words"] > 0
+    assert v.statement == (
+        f"the Moore machine learned from the tracker ({a.num_states} states) is equivalent to "
+        "the spec (exact product check), and the tracker passes the W-method suite for up to 1 "
+        "extra state(s) and 4 statistical words from every state")
+    assert v.extra == {"extracted_states": [s.name for s in x.automaton.states]}
+    assert x.automaton.name == f"{a.name}_extracted" and x.automaton.task == a.task
+    assert extract.extract(Pair(a, DFASUL(a)), name="mine").automaton.name == "mine"
+
+
+def test_no_statistical_conformance_words_when_asked_for_none(flag_return_automaton):
+    a = flag_return_automaton
+    v = extract.check(Pair(a, DFASUL(a)), conformance_words=0)
+    assert v.passed and v.counts["conformance_walks"] == 0
+    assert v.parameters["conformance_words"] == 0
+
+
+def test_extracted_automaton_keeps_the_specs_descriptions_acceptance_and_initial_state(
+        flag_return_automaton):
+    a = flag_return_automaton
+    x = extract.extract(Pair(a, DFASUL(a)))
+    assert x.automaton.initial == 0 and x.outputs[0] == a.states[a.initial].name
+    for s in x.automaton.states:
+        spec = a.states[a.state_index(s.name)]
+        assert (s.description, s.accepting) == (spec.description, spec.accepting)
+    # the extracted guards mean what the spec's classes mean: the same runs
+    for w in ([], [{"found_flag"}], [{"found_flag"}, {"on_base"}], [{"found_flag", "on_base"}]):
+        assert x.outputs[x.automaton.run(w)[-1]] == a.names(a.run(w))[-1]
+
+
+def test_access_words_are_shortest_class_words_to_every_reachable_state(flag_return_automaton):
+    a = flag_return_automaton
+    pair = Pair(a, DFASUL(a))
+    access = extract.access_words(pair, None)
+    table = np.asarray(a.table)
+    assert set(access) == set(range(a.num_states))
+    assert access[a.initial].tolist() == []
+    for q, word in access.items():
+        s = a.initial
+        for c in word:
+            s = int(table[s, c])
+        assert s == q
+    # breadth-first: no state is reached by a shorter word than its access word
+    depth = {a.initial: 0}
+    frontier = [a.initial]
+    while frontier:
+        nxt = []
+        for s in frontier:
+            for t in table[s]:
+                if int(t) not in depth:
+                    depth[int(t)] = depth[s] + 1
+                    nxt.append(int(t))
+        frontier = nxt
+    assert {q: len(w) for q, w in access.items()} == depth
+
+
+def test_class_guard_is_true_exactly_on_the_minterms_of_its_classes(flag_return_automaton):
+    a = flag_return_automaton
+    class_of = np.asarray(a.alphabet.class_of)
+    read = a.alphabet.read
+    from clare.automata.guards import TRUE, evaluate
+
+    assert extract.class_guard(a, list(range(a.alphabet.size))) == TRUE
+    for classes in ([0], [1], [0, 2], list(range(1, a.alphabet.size))):
+        guard = extract.class_guard(a, classes)
+        for m in range(len(class_of)):
+            values = {e: bool((m >> i) & 1) for i, e in enumerate(read)}
+            assert evaluate(guard, values) == (int(class_of[m]) in classes), (classes, m)
+
+
+def test_cover_gives_prime_implicants_covering_exactly_the_on_set():
+    # f(x0, x1, x2) = x0 or (x1 and x2): primes x0 (care 001) and x1 x2 (care 110)
+    on = [m for m in range(8) if m & 1 or (m & 6) == 6]
+    cover = extract._cover(on, 3)
+    assert sorted(cover) == [(0b001, 0b001), (0b110, 0b110)]
+    assert extract._cover([0b101], 3) == [(0b111, 0b101)]
+    assert sorted(extract._cover(list(range(8)), 3)) == [(0, 0)]
+
