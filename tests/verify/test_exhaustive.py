@@ -55,3 +55,77 @@ def test_exhaustive_refuses_a_search_beyond_its_limit(flag_return_automaton):
 def test_num_words_counts_the_prefix_tree():
     assert exhaustive.num_words(3, 2) == 1 + 3 + 9
     assert np.isclose(exhaustive.num_words(6, 6), sum(6**d for d in range(7)))
+
+
+# -- what a verdict records, exactly (mutation survivors of clare.verify.exhaustive) -----------
+
+
+def test_exhaustive_verdict_records_parameters_counts_and_statement(flag_return_automaton):
+    from clare.verify.sul import Start
+
+    a = flag_return_automaton
+    pair = Pair(a, DFASUL(a))
+    starts = [None, Start("explore")]
+    v = exhaustive.check(pair, 2, starts)
+    c = pair.num_classes
+    assert v.method == "exhaustive" and v.passed
+    assert v.parameters == {"depth": 2, "classes": c,
+                            "starts": [None, {"state": "explore", "sentence": None}]}
+    assert {k: v.counts[k] for k in ("words", "steps", "unconfirmed", "starts")} == {
+        "words": 2 * (1 + c + c * c), "steps": 2 * (c + c * c), "unconfirmed": 0, "starts": 2}
+    assert v.counts["per_start"] == [
+        {"start": None, "passed": True, "step": None},
+        {"start": {"state": "explore", "sentence": None}, "passed": True, "step": None}]
+    assert v.counts["seconds"] >= 0
+    assert v.statement == (f"every word of length <= 2 over the {c} alphabet classes, from 2 "
+                           "start(s), is decoded as the spec's state at every step")
+
+
+def test_exhaustive_default_starts_are_the_pairs_and_depth_zero_checks_the_start_alone(
+        flag_return_automaton):
+    a = flag_return_automaton
+    pair = Pair(a, DFASUL(a))
+    v = exhaustive.check(pair, 0)
+    assert v.counts["words"] == len(pair.starts()) and v.counts["steps"] == 0
+    assert v.parameters["starts"] == [None if s is None else s.to_dict() for s in pair.starts()]
+
+
+def test_exhaustive_reports_the_shortest_over_starts_and_each_starts_step(flag_return_automaton):
+    from clare.verify.sul import Start
+
+    a = flag_return_automaton
+    # wrong only from navigate_home on {flag_dropped}: one step from there, two from the start
+    sut = DFASUL(a, corrupt={("navigate_home", 4): "navigate_home"})
+    v = exhaustive.check(Pair(a, sut), 3, [None, Start("navigate_home")])
+    assert [r["step"] for r in v.counts["per_start"]] == [2, 1]
+    assert [r["passed"] for r in v.counts["per_start"]] == [False, False]
+    assert v.counterexample.step == 1 and v.counterexample.start == Start("navigate_home")
+    assert v.counterexample.method == "exhaustive" and not v.passed
+    # a later, longer counterexample of another start does not replace the shorter one
+    v2 = exhaustive.check(Pair(a, sut), 3, [Start("navigate_home"), None])
+    assert v2.counterexample.step == 1
+    assert exhaustive.counterexample(Pair(a, sut), 3, Start("navigate_home")).step == 1
+    assert exhaustive.counterexample(Pair(a, sut), 1) is None  # too shallow from the start
+
+
+def test_exhaustive_limit_error_says_how_big_and_how_to_fix_it(flag_return_automaton):
+    a = flag_return_automaton
+    pair = Pair(a, DFASUL(a))
+    c = pair.num_classes
+    with pytest.raises(LimitExceeded) as e:
+        exhaustive.check(pair, 4, [None], max_words=exhaustive.num_words(c, 4) - 1)
+    assert str(e.value).startswith(
+        f"an exhaustive check to depth 4 over {c} classes from 1 starts visits "
+        f"{exhaustive.num_words(c, 4)} words (limit {exhaustive.num_words(c, 4) - 1})")
+    assert e.value.hint == "lower --depth, or rely on the statistical check for longer words"
+    # exactly at the limit it runs
+    assert exhaustive.check(pair, 4, [None], max_words=exhaustive.num_words(c, 4)).passed
+    assert exhaustive.MAX_WORDS == 20_000_000
+
+
+def test_digits_are_the_base_c_expansion_most_significant_first():
+    assert exhaustive._digits(0, 3, 0).tolist() == []
+    assert exhaustive._digits(5, 3, 2).tolist() == [1, 2]
+    assert exhaustive._digits(5, 3, 4).tolist() == [0, 0, 1, 2]
+    assert exhaustive._digits(7, 2, 3).tolist() == [1, 1, 1]
+    assert exhaustive.num_words(4, 0) == 1
