@@ -189,3 +189,49 @@ def test_sentence_text_lines_are_stripped_and_grouped_by_state(tmp_path):
     j = tmp_path / "s.json"
     j.write_text('  {"explore": ["Look around."], "2": []}', encoding="utf-8")
     assert robustness.load_sentences(j) == {"explore": ["Look around."], "2": []}
+
+
+def test_a_dwell_mean_just_above_one_still_adds_the_dwell_walks(flag_return_automaton):
+    a = flag_return_automaton
+    v = robustness.check(Pair(a, DFASUL(a)), steps=10, words_per_start=2, starts=[None],
+                         dwell_mean=2.0)
+    assert v.counts["words"] == 4 and v.parameters["dwell_mean"] == 2.0
+
+
+def test_the_seed_fixes_the_walks(flag_return_automaton):
+    a = flag_return_automaton
+
+    class Recording(DFASUL):
+        def __init__(self, automaton):
+            super().__init__(automaton)
+            self.steps = []
+
+        def step(self, h, events):
+            self.steps.append(np.asarray(events).copy())
+            return super().step(h, events)
+
+    def fed(seed):
+        sut = Recording(a)
+        robustness.check(Pair(a, sut), steps=30, words_per_start=3, starts=[None], seed=seed)
+        return np.stack(sut.steps)
+
+    assert np.array_equal(fed(11), fed(11))
+    assert not np.array_equal(fed(11), fed(12))
+
+
+def test_hidden_state_norms_are_per_row_of_a_float_tensor_and_none_otherwise():
+    import torch
+
+    h = torch.tensor([[3.0, 4.0], [0.0, 1.0], [1.0, 0.0]])
+    assert robustness._norms(h).tolist() == [5.0, 1.0, 1.0]
+    assert robustness._norms(torch.ones(2, 2, 3)).tolist() == pytest.approx([6**0.5] * 2)
+    assert robustness._norms(torch.ones(3, 2, dtype=torch.int64)) is None
+    assert robustness._norms(np.ones((3, 2))) is None
+
+
+def test_a_line_without_a_state_suggests_the_json_form(tmp_path):
+    p = tmp_path / "s.txt"
+    p.write_text("no colon\n", encoding="utf-8")
+    with pytest.raises(UsageError) as e:
+        robustness.load_sentences(p)
+    assert e.value.hint == "or give a JSON object"

@@ -137,3 +137,60 @@ def test_a_failing_start_stops_early_and_the_earliest_counterexample_is_reported
     assert statistical.counterexample(pair, 1e-2, 1e-2, max_length=30,
                                       starts=[None, Start("navigate_home")],
                                       batch=64) == v.counterexample
+
+
+class _RecordingSUL(DFASUL):
+    """An exact system that keeps every start and every batch of event vectors it is given."""
+
+    def __init__(self, automaton):
+        super().__init__(automaton)
+        self.starts, self.steps = [], []
+
+    def initial(self, batch, start=None):
+        self.starts.append(start)
+        return super().initial(batch, start)
+
+    def step(self, h, events):
+        self.steps.append(np.asarray(events).copy())
+        return super().step(h, events)
+
+
+@pytest.mark.parametrize("mean_length", [None, 6.0])
+def test_the_words_of_a_start_are_drawn_from_that_start_and_run_from_it(
+        flag_return_automaton, mean_length):
+    from clare.verify.sul import Start
+
+    a = flag_return_automaton
+    sut = _RecordingSUL(a)
+    pair = Pair(a, sut)
+    start = Start("navigate_home")
+    v = statistical.check(pair, epsilon=0.2, delta=0.2, max_length=12, starts=[start], seed=4,
+                          mean_length=mean_length, run_fraction=0.5, run_mean=3.0)
+    assert v.passed and sut.starts == [start]
+    n = statistical.sample_size(0.2, 0.2)
+    rng = np.random.default_rng(4)
+    sampler = WalkSampler(pair)
+    q = a.state_index("navigate_home")
+    if mean_length is None:
+        words, lengths = sampler.sample(n, 12, rng, q)
+    else:
+        words, lengths = sampler.sample_mixed(n, rng, q, mean_length, 12, 0.5, 3.0)
+    # the system saw, step by step, exactly these words (longest first), up to their lengths
+    order = np.argsort(-lengths, kind="stable")
+    for t, batch in enumerate(sut.steps):
+        running = order[lengths[order] > t]
+        assert np.array_equal(batch, words[running, t])
+    assert len(sut.steps) == int(lengths.max())
+
+
+def test_counterexample_passes_its_bounds_and_options_to_the_check(flag_return_automaton,
+                                                                   monkeypatch):
+    seen = {}
+
+    def spy(pair, epsilon, delta, **kw):
+        seen.update(epsilon=epsilon, delta=delta, **kw)
+        return type("V", (), {"counterexample": "cex"})()
+
+    monkeypatch.setattr(statistical, "check", spy)
+    assert statistical.counterexample("pair", 0.02, 0.05, max_length=9, seed=1) == "cex"
+    assert seen == {"epsilon": 0.02, "delta": 0.05, "max_length": 9, "seed": 1}
