@@ -12,6 +12,8 @@ Not part of CI (minutes per module on 2 cores). Needs ``pip install -e '.[test,d
     python benchmarks/mutation.py clare/policy/metrics.py clare/verify/certificate.py
     python benchmarks/mutation.py --list
     python benchmarks/mutation.py --rerun-survivors clare/verify/certificate.py  # after new tests
+    python benchmarks/mutation.py clare/verify/extract.py \
+        --mutants benchmarks/mutation_samples/clare.verify.extract.py.txt   # a random sample
 
 A score counts killed and timed-out mutants over all mutants (mutmut's own definition);
 docs/benchmarks.md, *Mutation testing*, lists the measured scores and why each survivor is
@@ -120,6 +122,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--children", type=int, default=2, help="parallel mutmut workers")
     ap.add_argument("--timeout", type=float, default=1800, help="seconds per module at most")
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "mutation")
+    ap.add_argument("--mutants", type=Path, default=None,
+                    help="run only the mutants named in this file, one a line (a random sample "
+                    "of a module too big for the time at hand); the score is over those")
     ap.add_argument("--rerun-survivors", action="store_true",
                     help="mutate again only the survivors recorded in --out's scores.json (after "
                     "tests were added: tests only added cannot let a killed mutant live)")
@@ -137,10 +142,16 @@ def main(argv: list[str] | None = None) -> int:
         if args.rerun_survivors and not before:
             ap.error(f"no earlier run of {module} in {path}")
         only = before["survivors"] if before else None
+        if args.mutants is not None:
+            only = [n.strip() for n in args.mutants.read_text().splitlines() if n.strip()]
         if before and not only:
             print(f"{module}: no survivors to rerun")
             continue
         r = run_module(module, TARGETS[module], args.children, args.timeout, args.out, only)
+        if args.mutants is not None and not before:
+            r["killed"], r["total"] = len(only) - len(r["survivors"]), len(only)
+            r["score"] = round(r["killed"] / r["total"], 4)
+            r["sample"] = str(args.mutants)
         if before:
             r["killed"] = before["total"] - len(r["survivors"])
             r["total"] = before["total"]
