@@ -151,3 +151,14 @@ def test_full_task_success_of_hand_built_episodes_gives_their_lengths():
         rec.update(t, full_task_success(w, q, accepting), {}, {})
     assert rec.success.tolist() == [True, True]
     assert rec.length.tolist() == [3, 4]
+
+
+def test_full_task_success_of_a_0_1_goal_is_a_bool_mask_not_an_index():
+    # a world whose goal comes as 0/1 integers: the result must stay a mask, because the batch
+    # indexes lengths with it (an int array would index positions 0 and 1 instead)
+    accepting = accepting_mask(1, [0])
+    full = full_task_success(np.array([0, 1, 1]), np.zeros((3, 2), dtype=np.int64), accepting)
+    assert full.dtype == bool and full.tolist() == [False, True, True]
+    rec = EpisodeBatch(3, horizon=9)
+    rec.update(4, full, {}, {})
+    assert rec.length.tolist() == [9, 4, 4]
