@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import torch
 from hypothesis import given, settings
@@ -146,3 +148,57 @@ def test_cover_gives_prime_implicants_covering_exactly_the_on_set():
     assert extract._cover([0b101], 3) == [(0b111, 0b101)]
     assert sorted(extract._cover(list(range(8)), 3)) == [(0, 0)]
 
+
+
+def test_access_words_start_at_the_start_they_are_given(flag_return_automaton):
+    from clare.verify.sul import Start
+
+    a = flag_return_automaton
+    access = extract.access_words(Pair(a, DFASUL(a)), Start("navigate_home"))
+    assert access[a.state_index("navigate_home")].tolist() == []
+    assert len(access[a.initial]) >= 1
+
+
+def test_conformance_from_a_start_compares_the_system_from_that_start(flag_return_automaton):
+    from clare.verify.sul import Start
+
+    a = flag_return_automaton
+    cex, counts = extract.conformance(Pair(a, DFASUL(a)), Start("navigate_home"), 1)
+    # an exact system: not even a candidate disagreement to confirm
+    assert cex is None and counts["unconfirmed"] == 0 and counts["words"] > 0
+
+
+def test_conformance_counterexamples_are_named_after_extraction(flag_return_automaton):
+    a = flag_return_automaton
+    bad = Pair(a, DFASUL(a, corrupt={("navigate_home", 4): "navigate_home"}))
+    cex, _ = extract.conformance(bad, None, 1)
+    assert cex is not None and cex.method == "extract" and cex.confirmed
+    walk_cex, counts = extract.walk_conformance(bad, None, 8, seed=0)
+    # the fault needs a non-empty event vector: the walks must carry their events
+    assert walk_cex is not None and walk_cex.method == "extract"
+    assert any(walk_cex.word) and counts["words"] == 8 * a.num_states
+
+
+def test_refuted_hypotheses_are_every_round_but_the_last(flag_return_automaton):
+    from clare.dsl import check_text
+
+    tasks = Path(__file__).resolve().parents[2] / "examples" / "tasks"
+    for name in ("three_switches", "hit_the_switch", "flag_return"):
+        a = check_text((tasks / f"{name}.clare").read_text(encoding="utf-8")).automaton
+        v = extract.check(Pair(a, DFASUL(a)), conformance_words=0)
+        assert v.passed and v.counts["refuted_hypotheses"] == v.counts["rounds"] - 1
+
+
+def test_check_and_counterexample_pass_every_option_on(monkeypatch):
+    seen = []
+
+    def spy(pair, start=None, max_rounds=50, name="", extra_states=3, conformance_words=256,
+            seed=0):
+        seen.append((pair, start, max_rounds, extra_states, conformance_words))
+        return type("X", (), {"verdict": type("V", (), {"counterexample": "cex"})()})()
+
+    monkeypatch.setattr(extract, "extract", spy)
+    extract.check("pair", "start", 7, extra_states=2, conformance_words=5)
+    assert seen[-1] == ("pair", "start", 7, 2, 5)
+    assert extract.counterexample("pair", "start") == "cex"
+    assert seen[-1][:2] == ("pair", "start")
