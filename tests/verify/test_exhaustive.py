@@ -129,3 +129,43 @@ def test_digits_are_the_base_c_expansion_most_significant_first():
     assert exhaustive._digits(5, 3, 4).tolist() == [0, 0, 1, 2]
     assert exhaustive._digits(7, 2, 3).tolist() == [1, 1, 1]
     assert exhaustive.num_words(4, 0) == 1
+
+
+def test_exhaustive_of_an_exact_system_from_another_state_has_no_candidate_at_all(
+        flag_return_automaton):
+    from clare.verify.sul import Start
+
+    a = flag_return_automaton
+    v = exhaustive.check(Pair(a, DFASUL(a)), 2, [Start("navigate_home")])
+    assert v.passed and v.counts["unconfirmed"] == 0
+    assert isinstance(v.counts["seconds"], float)
+
+
+def test_exhaustive_keeps_the_first_start_of_equally_short_counterexamples(
+        flag_return_automaton):
+    from clare.verify.sul import Start
+
+    a = flag_return_automaton
+    sut = DFASUL(a, corrupt={("navigate_home", 4): "navigate_home"})
+    # None and Start("explore") both start in explore: equal steps, the first start is reported
+    v = exhaustive.check(Pair(a, sut), 3, [None, Start("explore")])
+    assert [r["step"] for r in v.counts["per_start"]] == [2, 2]
+    assert v.counterexample.start is None
+
+
+class _BatchedOnlyFault(DFASUL):
+    """Wrong in navigate_home only when run in a batch: every candidate fails to confirm."""
+
+    def output(self, h):
+        out = super().output(h)
+        if len(h) > 1:
+            home = self.automaton.state_index("navigate_home")
+            out = np.where(np.asarray(h) == home, (out + 1) % len(self.labels), out)
+        return out
+
+
+def test_exhaustive_counts_the_candidates_that_do_not_confirm(flag_return_automaton):
+    a = flag_return_automaton
+    v = exhaustive.check(Pair(a, _BatchedOnlyFault(a)), 2, [None])
+    assert v.passed  # nothing confirmed when re-run alone
+    assert v.counts["unconfirmed"] > 0
