@@ -194,3 +194,61 @@ def test_counterexample_passes_its_bounds_and_options_to_the_check(flag_return_a
     monkeypatch.setattr(statistical, "check", spy)
     assert statistical.counterexample("pair", 0.02, 0.05, max_length=9, seed=1) == "cex"
     assert seen == {"epsilon": 0.02, "delta": 0.05, "max_length": 9, "seed": 1}
+
+
+def test_a_start_draws_exactly_its_share_even_when_the_last_batch_holds_one_word(
+        flag_return_automaton):
+    from clare.verify.sul import Start
+
+    a = flag_return_automaton
+    n = statistical.sample_size(0.1, 0.1)  # 24: batches of 23 leave one word for the last
+    v = statistical.check(Pair(a, DFASUL(a)), epsilon=0.1, delta=0.1, max_length=10,
+                          starts=[Start("navigate_home")], batch=n - 1, mean_length=None)
+    assert v.counts["words"] == n
+    assert v.counts["per_start"] == [{"start": {"state": "navigate_home", "sentence": None},
+                                      "words": n, "passed": True, "step": None}]
+    assert v.parameters["starts"] == [{"state": "navigate_home", "sentence": None}]
+    assert set(v.counts) == {"words", "steps", "unconfirmed", "per_start", "seconds"}
+    secs = v.counts["seconds"]
+    assert isinstance(secs, float) and 0 <= secs < 600 and round(secs, 3) == secs
+
+
+def test_statistical_counterexamples_are_named_and_ties_keep_the_first_start(
+        flag_return_automaton):
+    from clare.verify.sul import Start
+
+    a = flag_return_automaton
+    explore = a.state_index("explore")
+    # every class from explore goes wrong: every word fails at step 1, from either start
+    sut = DFASUL(a, corrupt={("explore", c): "navigate_home" if int(a.table[explore, c]) !=
+                             a.state_index("navigate_home") else "explore"
+                             for c in range(a.alphabet.size)})
+    v = statistical.check(Pair(a, sut), 0.2, 0.2, max_length=10, starts=[None, Start("explore")])
+    assert [r["step"] for r in v.counts["per_start"]] == [1, 1]
+    assert v.counterexample.start is None and v.counterexample.method == "statistical"
+
+
+class _BatchedOnlyFault(DFASUL):
+    """Wrong in navigate_home only when run in a batch: no candidate confirms alone."""
+
+    def output(self, h):
+        out = super().output(h)
+        if len(h) > 1:
+            home = self.automaton.state_index("navigate_home")
+            out = np.where(np.asarray(h) == home, (out + 1) % len(self.labels), out)
+        return out
+
+
+def test_statistical_counts_every_batchs_unconfirmed_candidates(flag_return_automaton):
+    a = flag_return_automaton
+    v = statistical.check(Pair(a, _BatchedOnlyFault(a)), 0.1, 0.1, max_length=20, starts=[None],
+                          batch=4, mean_length=None)
+    assert v.passed
+    assert v.counts["unconfirmed"] > 4  # more than one batch's worth: they add up
+
+
+def test_runs_are_described_for_any_run_mean_above_one(flag_return_automaton):
+    a = flag_return_automaton
+    v = statistical.check(Pair(a, DFASUL(a)), 0.2, 0.2, max_length=40, starts=[None],
+                          mean_length=8, run_fraction=0.5, run_mean=1.5)
+    assert "a share 0.5 of the words in runs (mean 1.5)" in v.parameters["distribution"]
