@@ -202,3 +202,10 @@ def test_check_and_counterexample_pass_every_option_on(monkeypatch):
     assert seen[-1] == ("pair", "start", 7, 2, 5)
     assert extract.counterexample("pair", "start") == "cex"
     assert seen[-1][:2] == ("pair", "start")
+
+
+
+def test_extraction_seconds_are_a_float_of_milliseconds(flag_return_automaton):
+    a = flag_return_automaton
+    secs = extract.check(Pair(a, DFASUL(a)), conformance_words=0).counts["seconds"]
+    assert isinstance(secs, float) and round(secs, 3) == secs
