@@ -168,4 +168,11 @@ def test_exhaustive_counts_the_candidates_that_do_not_confirm(flag_return_automa
     a = flag_return_automaton
     v = exhaustive.check(Pair(a, _BatchedOnlyFault(a)), 2, [None])
     assert v.passed  # nothing confirmed when re-run alone
-    assert v.counts["unconfirmed"] > 0
+    # every node of levels 1..2 whose spec state is navigate_home was a candidate, once
+    table = np.asarray(a.table)
+    home = a.state_index("navigate_home")
+    level, nodes = [a.initial], 0
+    for _ in range(2):
+        level = [int(table[q, c]) for q in level for c in range(a.alphabet.size)]
+        nodes += sum(q == home for q in level)
+    assert nodes > 0 and v.counts["unconfirmed"] == nodes
