@@ -235,3 +235,47 @@ def test_a_line_without_a_state_suggests_the_json_form(tmp_path):
     with pytest.raises(UsageError) as e:
         robustness.load_sentences(p)
     assert e.value.hint == "or give a JSON object"
+
+
+class _Recording(DFASUL):
+    def __init__(self, automaton):
+        super().__init__(automaton)
+        self.steps = []
+
+    def step(self, h, events):
+        self.steps.append(np.asarray(events).copy())
+        return super().step(h, events)
+
+
+def test_walks_are_drawn_from_each_start_for_exactly_the_steps_asked(flag_return_automaton):
+    from clare.verify.walks import WalkSampler
+
+    a = flag_return_automaton
+    sut = _Recording(a)
+    pair = Pair(a, sut)
+    start = Start("navigate_home")
+    v = robustness.check(pair, steps=25, words_per_start=2, starts=[start], seed=9,
+                         dwell_mean=3.0)
+    assert v.passed
+    rng = np.random.default_rng(9)
+    sampler = WalkSampler(pair)
+    q = a.state_index("navigate_home")
+    expected = np.concatenate([sampler.sample(2, 25, rng, q, min_length=25)[0],
+                               sampler.sample(2, 25, rng, q, min_length=25, run_mean=3.0)[0]])
+    assert np.array_equal(np.stack(sut.steps, axis=1), expected)
+
+
+def test_robustness_ties_keep_the_first_start_and_step_zero_words_do_not_agree(
+        flag_return_automaton):
+    a = flag_return_automaton
+    pair = Pair(a, DriftingSUL(a, after=12))
+    v = robustness.check(pair, steps=20, words_per_start=1, starts=[None, Start("explore")],
+                         dwell_mean=None)
+    assert [r["first_divergence"] for r in v.counts["per_start"]] == [12, 12]
+    assert v.counterexample.start is None
+    model = DFAEmulator(a)
+    model._sentences["Carry the flag back home."] = a.state_index("explore")
+    w = robustness.check(Pair(a, model.sul()), steps=5, words_per_start=2,
+                         starts=[Start("navigate_home", "Carry the flag back home.")])
+    assert w.counts["per_start"][0]["first_divergence"] == 0
+    assert w.counts["per_start"][0]["words_agreeing"] == 0
