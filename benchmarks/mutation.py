@@ -99,6 +99,8 @@ def run_module(module: str, tests: list[str], children: int, timeout: float,
         rows = [line.split(":", 1) for line in _mutmut(work, "results").splitlines()
                 if ":" in line]
         names = [n.strip() for n, status in rows if status.strip() != "not checked"]
+        alive = [n.strip() for n, status in rows
+                 if status.strip() not in ("not checked", "timeout")]
         diffs = [f"== {n}\n{_mutmut(work, 'show', n)}" for n in names]
     killed = stats["killed"] + stats["timeout"]
     total = stats["total"]
@@ -106,7 +108,7 @@ def run_module(module: str, tests: list[str], children: int, timeout: float,
               "score": round(killed / total, 4) if total else None,
               "not_killed": {k: stats[k] for k in ("survived", "no_tests", "suspicious",
                                                     "skipped", "segfault") if stats.get(k)},
-              "survivors": names, "seconds": round(seconds, 1)}
+              "survivors": alive, "seconds": round(seconds, 1)}
     if only is not None:  # only the survivors of an earlier run: its killed ones stay killed
         result["rerun_of"] = len(only)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -149,11 +151,11 @@ def main(argv: list[str] | None = None) -> int:
             continue
         r = run_module(module, TARGETS[module], args.children, args.timeout, args.out, only)
         if args.mutants is not None and not before:
-            r["killed"], r["total"] = len(only) - len(r["survivors"]), len(only)
+            r["total"] = len(only)  # killed: mutmut's count (time-outs included) over these
             r["score"] = round(r["killed"] / r["total"], 4)
             r["sample"] = str(args.mutants)
         if before:
-            r["killed"] = before["total"] - len(r["survivors"])
+            r["killed"] = before["killed"] + r["killed"]
             r["total"] = before["total"]
             r["score"] = round(r["killed"] / r["total"], 4) if r["total"] else None
             r["first_run"] = {k: before[k] for k in ("killed", "total", "score", "seconds")}
