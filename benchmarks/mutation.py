@@ -12,6 +12,9 @@ Not part of CI (minutes per module on 2 cores). Needs ``pip install -e '.[test,d
 
     python benchmarks/mutation.py clare/policy/metrics.py clare/verify/certificate.py
     python benchmarks/mutation.py --list
+    python benchmarks/mutation.py --rerun-survivors clare/verify/certificate.py  # after new tests
+    python benchmarks/mutation.py clare/verify/extract.py \
+        --mutants benchmarks/mutation_samples/clare.verify.extract.py.txt   # a random sample
 
 A score counts killed and timed-out mutants over all mutants (mutmut's own definition);
 docs/benchmarks.md, *Mutation testing*, lists the measured scores and why each survivor is
@@ -35,7 +38,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: module -> the tests that exercise it (mutmut runs only the tests that reach a mutant)
 TARGETS: dict[str, list[str]] = {
-    "clare/policy/metrics.py": ["tests/policy/test_metrics.py", "tests/policy/test_runner.py"],
+    # metrics.py: its own hand-built-episode tests (test_runner.py simulates VMAS per mutant)
+    "clare/policy/metrics.py": ["tests/policy/test_metrics.py"],
     "clare/verify/certificate.py": ["tests/verify/test_certificate.py"],
     "clare/automata/canonical.py": ["tests/automata/test_canonical.py"],
     "clare/automata/equivalence.py": ["tests/automata/test_equivalence.py"],
@@ -44,10 +48,21 @@ TARGETS: dict[str, list[str]] = {
     "clare/automata/minimize.py": ["tests/automata/test_minimize.py"],
     "clare/automata/hopcroft.py": ["tests/automata/test_minimize.py"],
     "clare/automata/minimize_fast.py": ["tests/automata/test_minimize.py"],
+    # the checkers and the verdict (issue 17, h17b): each checker's own tests and the planted
+    # faults of test_caught; not test_laws, whose one Hypothesis law over all four checkers
+    # costs 18 s a mutant on an idle machine (minutes under load)
     "clare/verify/exhaustive.py": ["tests/verify/test_exhaustive.py",
-                                   "tests/verify/test_laws.py"],
+                                   "tests/verify/test_caught.py"],
     "clare/verify/statistical.py": ["tests/verify/test_statistical.py",
-                                    "tests/verify/test_laws.py"],
+                                    "tests/verify/test_caught.py"],
+    "clare/verify/robustness.py": ["tests/verify/test_robustness.py",
+                                   "tests/verify/test_caught.py"],
+    "clare/verify/extract.py": ["tests/verify/test_extract.py", "tests/verify/test_caught.py"],
+    "clare/verify/counterexample.py": ["tests/verify/test_counterexample.py",
+                                       "tests/verify/test_caught.py"],
+    # the one least-used-transition walk generator (issue 15 item 5): its pinned seeds and laws
+    "clare/automata/walks.py": ["tests/verify/test_walk_generator.py",
+                                "tests/verify/test_statistical.py"],
 }
 
 
@@ -108,7 +123,8 @@ def _sampled(work: Path, module: str, children: int, timeout: float, sample: int
 
 
 def run_module(module: str, tests: list[str], children: int, timeout: float,
-               out_dir: Path, sample: int = 0, seed: int = 0) -> dict:
+               out_dir: Path, only: list[str] | None = None, sample: int = 0,
+               seed: int = 0) -> dict:
     with tempfile.TemporaryDirectory(prefix="clare-mutmut-") as tmp:
         work = Path(tmp)
         ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
@@ -120,13 +136,17 @@ def run_module(module: str, tests: list[str], children: int, timeout: float,
         if sample:
             stats, names = _sampled(work, module, children, timeout, sample, seed)
             seconds = time.perf_counter() - t0
+            alive = names
         else:
-            _mutmut(work, "run", "--max-children", str(children), timeout=timeout)
+            _mutmut(work, "run", "--max-children", str(children), *(only or []), timeout=timeout)
             seconds = time.perf_counter() - t0
             _mutmut(work, "export-cicd-stats")
             stats = json.loads((work / "mutants" / "mutmut-cicd-stats.json").read_text())
-            names = [line.split(":")[0].strip()
-                     for line in _mutmut(work, "results").splitlines() if ":" in line]
+            rows = [line.split(":", 1) for line in _mutmut(work, "results").splitlines()
+                    if ":" in line]
+            names = [n.strip() for n, status in rows if status.strip() != "not checked"]
+            alive = [n.strip() for n, status in rows
+                     if status.strip() not in ("not checked", "timeout")]
         diffs = [f"== {n}\n{_mutmut(work, 'show', n)}" for n in names]
     killed = stats["killed"] + stats["timeout"]
     total = stats["total"]
@@ -134,10 +154,12 @@ def run_module(module: str, tests: list[str], children: int, timeout: float,
               "score": round(killed / total, 4) if total else None,
               "not_killed": {k: stats[k] for k in ("survived", "no_tests", "suspicious",
                                                     "skipped", "segfault") if stats.get(k)},
-              "survivors": names, "seconds": round(seconds, 1)}
+              "survivors": alive, "seconds": round(seconds, 1)}
     if sample:
         result["sample"] = {"size": total, "of": stats["population"], "seed": seed,
                             "not_run": stats["not_checked"], "finished": stats["finished"]}
+    if only is not None:  # only the survivors of an earlier run: its killed ones stay killed
+        result["rerun_of"] = len(only)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / (module.replace("/", ".") + ".txt")).write_text("\n".join(diffs) + "\n",
                                                                  encoding="utf-8")
@@ -155,6 +177,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="run only N mutants per module, drawn uniformly (0: all); for modules "
                          "too large to mutate in full on a shared machine")
     ap.add_argument("--seed", type=int, default=0, help="the sample's random seed")
+    ap.add_argument("--mutants", type=Path, default=None,
+                    help="run only the mutants named in this file, one a line (a random sample "
+                    "of a module too big for the time at hand); the score is over those")
+    ap.add_argument("--rerun-survivors", action="store_true",
+                    help="mutate again only the survivors recorded in --out's scores.json (after "
+                    "tests were added: tests only added cannot let a killed mutant live)")
     args = ap.parse_args(argv)
     if args.list:
         for module, tests in TARGETS.items():
@@ -165,8 +193,26 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"no tests configured for {unknown}; targets: {sorted(TARGETS)}")
     path = args.out / "scores.json"
     for module in args.modules or list(TARGETS):
-        r = run_module(module, TARGETS[module], args.children, args.timeout, args.out,
+        before = json.loads(path.read_text()).get(module) if args.rerun_survivors else None
+        if args.rerun_survivors and not before:
+            ap.error(f"no earlier run of {module} in {path}")
+        only = before["survivors"] if before else None
+        if args.mutants is not None:
+            only = [n.strip() for n in args.mutants.read_text().splitlines() if n.strip()]
+        if before and not only:
+            print(f"{module}: no survivors to rerun")
+            continue
+        r = run_module(module, TARGETS[module], args.children, args.timeout, args.out, only,
                        args.sample, args.seed)
+        if args.mutants is not None and not before:
+            r["total"] = len(only)  # killed: mutmut's count (time-outs included) over these
+            r["score"] = round(r["killed"] / r["total"], 4)
+            r["sample"] = str(args.mutants)
+        if before:
+            r["killed"] = before["killed"] + r["killed"]
+            r["total"] = before["total"]
+            r["score"] = round(r["killed"] / r["total"], 4) if r["total"] else None
+            r["first_run"] = {k: before[k] for k in ("killed", "total", "score", "seconds")}
         print(f"{module}: {r['killed']}/{r['total']} killed ({100 * (r['score'] or 0):.1f}%), "
               f"{len(r['survivors'])} not killed, {r['seconds']:.0f} s", flush=True)
         scores = json.loads(path.read_text()) if path.exists() else {}

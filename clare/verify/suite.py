@@ -42,7 +42,7 @@ def run(
     pair: Pair,
     config: SuiteConfig = DEFAULTS,
     sentences: dict[str, list[str]] | None = None,
-    extractions: list[extract.Extraction] | None = None,
+    extractions: list[extract.ExtractedMachine] | None = None,
     on_check: Callable[[str], None] | None = None,
 ) -> list[Verdict]:
     """Exhaustive, statistical, robustness (and extraction when asked) on ``pair``, each from

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 from clare.errors import UsageError
 from clare.verify import certificate
-from clare.verify.extract import Extraction
+from clare.verify.extract import ExtractedMachine
 from clare.verify.pair import Pair
 from clare.verify.suite import SuiteConfig, methods, run
 from clare.verify.tracker import TrackerSUL
@@ -26,7 +26,7 @@ def verify_tracker(
     sentences_by_task: dict[str, dict[str, list[str]]] | None = None,
     model: str | None = None,
     progress: bool | None = None,
-) -> tuple[certificate.Bundle, dict[str, Extraction]]:
+) -> tuple[certificate.Bundle, dict[str, ExtractedMachine]]:
     """Run the suite on each automaton of ``tracker``'s family (or only ``tasks``); returns the
     certificate bundle and the extracted machines by automaton name. ``sentences`` (state ->
     sentences, every automaton) or ``sentences_by_task`` (automaton name -> that) are the
@@ -50,7 +50,7 @@ def verify_tracker(
                           show=progress) as bar:
         for a in automata:
             pair = Pair(a, TrackerSUL(tracker, a))
-            found: list[Extraction] = []
+            found: list[ExtractedMachine] = []
             given = sentences if sentences_by_task is None else sentences_by_task.get(a.name)
 
             def done(method: str, name: str = a.name) -> None:
