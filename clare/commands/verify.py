@@ -58,8 +58,7 @@ def _config(args: argparse.Namespace):  # noqa: ANN202
 
 
 def init_sentences(args: argparse.Namespace) -> dict[str, list[str]] | None:
-    """``--init-sentences FILE`` read (state -> sentences), or None (also used by
-    :mod:`clare.verify.bundle` for exported bundles)."""
+    """``--init-sentences FILE`` read (state -> sentences), or None."""
     if not args.init_sentences:
         return None
     from clare.verify.robustness import load_sentences
@@ -141,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
     if (model_dir / "manifest.json").is_file():  # an exported bundle (clare export)
         from clare.verify.bundle import run_command
 
-        return run_command(args, config)
+        return run_command(args, config, init_sentences(args))
     sentences = init_sentences(args)
     from clare.distill.tracker import Tracker
     from clare.outputs import check_writable

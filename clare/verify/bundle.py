@@ -150,17 +150,16 @@ class _LazyEncoder:
         return np.asarray(self._enc.encode(texts), dtype=np.float32)
 
 
-def run_command(args: argparse.Namespace, config: Any) -> int:
+def run_command(args: argparse.Namespace, config: Any,
+                sentences: dict[str, list[str]] | None = None) -> int:
     """``clare verify BUNDLE`` with the options of ``clare verify``: every engine of the
-    runtime, one certificate (``BUNDLE/certificate.json`` unless ``--certificate``)."""
+    runtime, one certificate (``BUNDLE/certificate.json`` unless ``--certificate``);
+    ``sentences``: the ``--init-sentences`` starts (state -> sentences)."""
     from clare.runtime import Bundle
     from clare.verify import certificate
 
     if args.extract:
         raise UsageError("--extract is not offered for bundles", hint="extract from MODEL_DIR")
-    from clare.commands.verify import init_sentences
-
-    sentences = init_sentences(args)
     root = Path(args.model_dir)
     docs = []
     for engine in ("numpy", "onnx"):
