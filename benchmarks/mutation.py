@@ -48,7 +48,7 @@ TARGETS: dict[str, list[str]] = {
     "clare/automata/minimize.py": ["tests/automata/test_minimize.py"],
     "clare/automata/hopcroft.py": ["tests/automata/test_minimize.py"],
     "clare/automata/minimize_fast.py": ["tests/automata/test_minimize.py"],
-    # the checkers and the verdict (issue 17, h17b): each checker's own tests and the planted
+    # the checkers and the verdict (issue 17): each checker's own tests and the planted
     # faults of test_caught; not test_laws, whose one Hypothesis law over all four checkers
     # costs 18 s a mutant on an idle machine (minutes under load)
     "clare/verify/exhaustive.py": ["tests/verify/test_exhaustive.py",

@@ -87,7 +87,7 @@ FAULTS = [
     ),
 ]
 only = sys.argv[1:]
-with tempfile.TemporaryDirectory(prefix="h17b-plant-") as tmp:
+with tempfile.TemporaryDirectory(prefix="clare-plant-") as tmp:
     work = Path(tmp)
     for n in ("clare", "tests", "examples"):
         shutil.copytree(ROOT / n, work / n, ignore=shutil.ignore_patterns("__pycache__"))
