@@ -211,7 +211,8 @@ class Split:
         return self.train if split == "train" else self.heldout
 
     def heldout_terms(self, text: str) -> list[str]:
-        """Held-out lexicon entries (objects, colours, verbs, roles) that occur in ``text``."""
+        """Held-out lexicon entries (objects, colours, verbs, roles) that occur in ``text`` (for
+        the task sentences' lists of :func:`make_split`)."""
         low = " " + _words(text) + " "
         out = []
         for name, items in self.heldout.items():
@@ -230,21 +231,27 @@ def _words(text: str) -> str:
     return " ".join(re.findall(r"[a-z0-9]+", text.lower()))
 
 
-def make_split(seed: int = 0, heldout: float = 0.3) -> Split:
-    """Cut every list by a seeded hash of its entries: about ``heldout`` of each list is held
-    out, at least one entry on each side, the canonical first entry always in training."""
+def cut_lists(lists: dict[str, tuple[str, ...]], seed: int, heldout: float,
+              salt: str = "split") -> Split:
+    """Cut every list by a seeded hash (``salt``, ``seed``, list name, entry): about ``heldout``
+    of each list is held out, at least one entry on each side, the canonical first entry always
+    in training. The one cut of every label kind's lexicons and templates."""
     if not 0.0 < heldout < 1.0:
         raise DistillError(f"the held-out fraction must be in (0, 1), got {heldout}")
-    lists = {**LEXICON, **WORDS, **TEMPLATES}
     train: dict[str, tuple[str, ...]] = {}
     held: dict[str, tuple[str, ...]] = {}
     for name, items in lists.items():
-        rest = sorted(items[1:], key=lambda x: _h("split", seed, name, x))
-        k = max(1, round(heldout * len(items)))
-        k = min(k, len(rest))
+        rest = sorted(items[1:], key=lambda x: _h(salt, seed, name, x))
+        k = min(max(1, round(heldout * len(items))), len(rest))
         held[name] = tuple(x for x in items if x in rest[:k])
         train[name] = tuple(x for x in items if x not in held[name])
     return Split(train, held, seed)
+
+
+def make_split(seed: int = 0, heldout: float = 0.3) -> Split:
+    """The task and sub-task sentences' cut (:func:`cut_lists` over the lexicons, words and
+    templates)."""
+    return cut_lists({**LEXICON, **WORDS, **TEMPLATES}, seed, heldout)
 
 
 # -- rewriting a canonical sentence -----------------------------------------------------------

@@ -30,7 +30,7 @@ from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from clare.distill.sentences import Dedupe, _h, dump_jsonl
+from clare.distill.sentences import Dedupe, Split, _h, cut_lists, dump_jsonl
 from clare.errors import DistillError
 from clare.explore.labels import (
     COLOURS,
@@ -259,35 +259,18 @@ def _lists() -> dict[str, tuple[str, ...]]:
 LEXICON: dict[str, tuple[str, ...]] = _lists()
 
 
-@dataclass(frozen=True)
-class ExploreSplit:
-    """Every template and lexicon list cut into a ``train`` and a ``heldout`` part."""
-
-    train: dict[str, tuple[str, ...]]
-    heldout: dict[str, tuple[str, ...]]
-    seed: int
-
-    def part(self, split: str) -> dict[str, tuple[str, ...]]:
-        if split not in ("train", "heldout"):
-            raise DistillError(f"split must be 'train' or 'heldout', got {split!r}")
-        return self.train if split == "train" else self.heldout
+#: the explore lists' cut is the sentence engine's :class:`~clare.distill.sentences.Split`
+ExploreSplit = Split
 
 
 def make_split(seed: int = 0, heldout: float = 0.3) -> ExploreSplit:
-    """Cut every list of :data:`LEXICON` by a seeded hash of its entries: about ``heldout`` of
-    each held out, at least one entry each side, the first entry always in training."""
-    if not 0.0 < heldout < 1.0:
-        raise DistillError(f"the held-out fraction must be in (0, 1), got {heldout}")
-    train: dict[str, tuple[str, ...]] = {}
-    held: dict[str, tuple[str, ...]] = {}
-    for name, items in LEXICON.items():
-        if len(items) < 2:
-            raise DistillError(f"lexicon list {name!r} needs two entries to be split")
-        rest = sorted(items[1:], key=lambda x: _h("explore-split", seed, name, x))
-        k = min(max(1, round(heldout * len(items))), len(rest))
-        held[name] = tuple(x for x in items if x in rest[:k])
-        train[name] = tuple(x for x in items if x not in held[name])
-    return ExploreSplit(train, held, seed)
+    """Cut every list of :data:`LEXICON` (:func:`clare.distill.sentences.cut_lists`, salted
+    apart from the task sentences' cut): about ``heldout`` of each held out, at least one entry
+    each side, the first entry always in training."""
+    short = [name for name, items in LEXICON.items() if len(items) < 2]
+    if short:
+        raise DistillError(f"lexicon list {short[0]!r} needs two entries to be split")
+    return cut_lists(LEXICON, seed, heldout, salt="explore-split")
 
 
 @dataclass(frozen=True)
