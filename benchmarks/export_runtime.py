@@ -169,9 +169,16 @@ def _profile(bundle_dir: Path, threads: int, n: int) -> dict[str, float]:
     r = {"Bundle.step": _med(b.step, ev), "engine step (row, GRU, decode, argmax)": _med(hot, ev)}
     prev = hot.blas(threads) if hot.blas else None
     r["GRU + decode (advance)"] = _med(lambda v: one.advance(row), ev)
-    r["[W_1; W_h/2] product"] = _med(lambda v: np.matmul(one.w_cat, one.xv[0], out=one.gv[0]),
-                                     ev)
-    r["W_2 product"] = _med(lambda v: np.matmul(one.w_2, one.y, out=one.lv[0]), ev)
+    r["[W_1; W_h/2] product (as run)"] = _med(lambda v: np.matmul(*one.p_cat[0],
+                                                                  out=one.gv[0]), ev)
+    a, bmat = one.p_cat[0]
+    w = bmat.T if a.ndim == 1 else a  # [k + 3d, d + 1] (a view when stored transposed)
+    w_rows, w_cols = np.ascontiguousarray(w), np.ascontiguousarray(w.T)
+    x, g = one.xv[0], one.gv[0]
+    r["  W x, W row-major (row kernel)"] = _med(lambda v: np.matmul(w_rows, x, out=g), ev)
+    r["  x W^T, W^T row-major (column kernel)"] = _med(lambda v: np.matmul(x, w_cols, out=g),
+                                                       ev)
+    r["W_2 product"] = _med(lambda v: np.matmul(*one.p_2, out=one.lv[0]), ev)
     r["one ufunc (tanh, 2d)"] = _med(lambda v: np.tanh(one.t, out=one.t), ev)
     if hot.blas:
         hot.blas(prev)

@@ -138,16 +138,22 @@ def run_module(module: str, tests: list[str], children: int, timeout: float,
             seconds = time.perf_counter() - t0
             alive = names
         else:
-            _mutmut(work, "run", "--max-children", str(children), *(only or []), timeout=timeout)
+            finished = _mutmut_until(work, "run", "--max-children", str(children),
+                                     *(only or []), timeout=timeout)
             seconds = time.perf_counter() - t0
             _mutmut(work, "export-cicd-stats")
             stats = json.loads((work / "mutants" / "mutmut-cicd-stats.json").read_text())
+            codes = json.loads((work / "mutants" / (module + ".meta")).read_text())
+            stats["not_checked"] = sum(c is None for c in codes["exit_code_by_key"].values())
+            if not finished:  # mutmut's total counts the mutants a time-out left unrun
+                stats["total"] -= stats["not_checked"]
             rows = [line.split(":", 1) for line in _mutmut(work, "results").splitlines()
                     if ":" in line]
             names = [n.strip() for n, status in rows if status.strip() != "not checked"]
             alive = [n.strip() for n, status in rows
                      if status.strip() not in ("not checked", "timeout")]
-        diffs = [f"== {n}\n{_mutmut(work, 'show', n)}" for n in names]
+        # the survivors' diffs only (one ``mutmut show`` each: seconds apiece on a busy machine)
+        diffs = [f"== {n}\n{_mutmut(work, 'show', n)}" for n in alive]
     killed = stats["killed"] + stats["timeout"]
     total = stats["total"]
     result = {"module": module, "tests": tests, "killed": killed, "total": total,
@@ -158,6 +164,8 @@ def run_module(module: str, tests: list[str], children: int, timeout: float,
     if sample:
         result["sample"] = {"size": total, "of": stats["population"], "seed": seed,
                             "not_run": stats["not_checked"], "finished": stats["finished"]}
+    elif not finished:  # stopped by --timeout: the score is over the mutants run
+        result["stopped"] = {"not_run": stats["not_checked"]}
     if only is not None:  # only the survivors of an earlier run: its killed ones stay killed
         result["rerun_of"] = len(only)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -204,7 +212,7 @@ def main(argv: list[str] | None = None) -> int:
             continue
         r = run_module(module, TARGETS[module], args.children, args.timeout, args.out, only,
                        args.sample, args.seed)
-        if args.mutants is not None and not before:
+        if args.mutants is not None and not before and "stopped" not in r:
             r["total"] = len(only)  # killed: mutmut's count (time-outs included) over these
             r["score"] = round(r["killed"] / r["total"], 4)
             r["sample"] = str(args.mutants)

@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
             steps += sc.world.batch_dim
             c["delivered"] += int(out["success"].sum())
             c["regressed"] += int((out["terminated"] & ~out["success"]).sum())
-            c["timeout"] += int(out["truncated"].sum())
+            c["timeout"] += int((out["truncated"] & ~out["success"]).sum())
     n = sum(c.values())
     res = {"config": vars(args), "train_wall_s": round(wall, 1),
            "train_frames": trainer.frames, "curve": curve, "segments": n, **c,

@@ -76,6 +76,24 @@ EXPORT_TASKS = [Path(__file__).resolve().parents[1] / "examples" / "tasks" / f"{
                 for name in ("flag_return", "flag_defend")]
 
 
+#: the start of a ``python -c`` program in which importing torch, sentence_transformers, onnx or
+#: transformers fails (the runtime's "no torch" tests)
+NO_TORCH = """
+import importlib.abc, sys
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in ("torch", "sentence_transformers", "onnx", "transformers"):
+            raise ImportError("blocked: " + name)
+sys.meta_path.insert(0, Block())
+"""
+
+
+@pytest.fixture(scope="session")
+def no_torch() -> str:
+    """:data:`NO_TORCH` (test modules cannot import conftest)."""
+    return NO_TORCH
+
+
 @pytest.fixture(scope="session")
 def tiny_model(tmp_path_factory):
     from clare.distill.dataset import DataConfig

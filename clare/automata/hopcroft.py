@@ -9,7 +9,8 @@ if (B, c) was queued, both halves are (B keeps the larger one under its old id, 
 id needs adding); if not, B is stable against (B, c) already and one half suffices, since
 splitting by the other adds nothing (Hopcroft's "process the smaller half" rule). Each state is
 in a queued half at most log2(n) times, so the work is O(k n log n). With Moore outputs the
-initial partition has one block per output; all of them but one largest are queued.
+initial partition has one block per output; all of them are queued (Hopcroft leaves one out, a
+constant saving that this reference forgoes for one branch less).
 
 This module is what every minimisation test compares against (besides Moore's algorithm);
 :mod:`clare.automata.minimize_fast` computes the same partition vectorised, for 10^6 states, and
@@ -41,9 +42,11 @@ def partition(t: Table) -> np.ndarray:
     blocks: list[set[int]] = [set() for _ in number]
     for q, b in enumerate(block_of):
         blocks[b].add(q)
-    largest = max(range(len(blocks)), key=lambda b: len(blocks[b]))
-    # The work list of splitters; a pair is never in it twice (new blocks get new ids).
-    work = [(b, c) for b in range(len(blocks)) if b != largest for c in range(k)]
+    # The work list of splitters, every initial block with every symbol (Hopcroft leaves one
+    # out, any one: stability under the others and under Q implies it; keeping it costs one
+    # pass over its predecessors and no branch). A pair is never in it twice (new blocks get
+    # new ids).
+    work = [(b, c) for b in range(len(blocks)) for c in range(k)]
 
     while work:
         s, c = work.pop()
@@ -66,4 +69,4 @@ def partition(t: Table) -> np.ndarray:
 
     # Number the blocks by smallest member.
     rank = {b: i for i, b in enumerate(sorted(range(len(blocks)), key=lambda b: min(blocks[b])))}
-    return np.array([rank[b] for b in block_of], dtype=np.int64)
+    return np.fromiter((rank[b] for b in block_of), np.int64)

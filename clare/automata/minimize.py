@@ -49,9 +49,8 @@ def minimize_table(t: Table) -> tuple[Table, np.ndarray]:
     sub, kept = restrict(t, keep) if not keep.all() else (t, np.arange(t.num_states))
     block_sub = partition(sub)
     _, rep = np.unique(block_sub, return_index=True)  # smallest member of each block
-    delta = block_sub[sub.delta[rep]].astype(np.int32)
-    out = Table(delta, int(block_sub[sub.initial]), sub.outputs[rep])
-    block = np.full(t.num_states, -1, dtype=np.int64)
+    out = Table(block_sub[sub.delta[rep]], int(block_sub[sub.initial]), sub.outputs[rep])
+    block = np.full(t.num_states, -1)  # numpy's default integer: int64
     block[kept] = block_sub
     return out, block
 
@@ -68,11 +67,11 @@ def minimize(a: Automaton, observe: str = "labels") -> Automaton:
     """
     check_observe(observe)
     _, block = minimize_table(lower(a, observe))
-    nmin = int(block.max()) + 1
-    rep = [-1] * nmin
+    first: dict[int, int] = {}  # block -> its smallest member (the representative)
     for q, b in enumerate(block.tolist()):
-        if b >= 0 and rep[b] < 0:
-            rep[b] = q
+        if b >= 0:
+            first.setdefault(b, q)
+    rep = [first[b] for b in range(len(first))]
     states = tuple(a.states[q] for q in rep)
     edges = []
     for q in rep:
@@ -82,7 +81,7 @@ def minimize(a: Automaton, observe: str = "labels") -> Automaton:
             if block[edge.target] >= 0:
                 merged.setdefault(int(block[edge.target]), []).append(edge.guard)
         edges.append(tuple(
-            Edge(gs[0] if len(gs) == 1 else guards.disjoin(gs), t) for t, gs in merged.items()
+            Edge(guards.disjoin(gs), t) for t, gs in merged.items()  # one guard: itself
         ))
     return Automaton(
         events=a.events,

@@ -62,16 +62,16 @@ class TransitionTables:
     - ``targets[q]``: the distinct successors of q, sorted; ``to[q][t]``: the classes taking q
       to t; ``minterms[c]``: the minterms of class c (all as int arrays);
     - dense, padded copies for vectorised draws: ``successor[q, t]``, ``classes[q, t, :]``
-      (-1 padding) with ``num_classes_to[q, t]``, ``minterm_table[c, :]`` with
-      ``num_minterms[c]``; ``exits[q, t]``: 1 where q -> t leaves q's strongly connected
-      component.
+      (-1 padding) with ``num_classes_to[q, t]``, ``minterm_table[c, :]`` (0 padding) with
+      ``num_minterms[c]``; ``exits[q, t]``: 1.0 where q -> t leaves q's strongly connected
+      component, else 0.0 (float: the walks' starting counts).
+
+    numpy's default integer (int64) is the dtype of every integer table.
     """
 
     def __init__(self, automaton: Automaton) -> None:
-        table = np.asarray(automaton.table, dtype=np.int64)
+        table = np.asarray(automaton.table)
         nq, nc = table.shape
-        self.automaton = automaton
-        self.num_states = nq
         self.table = table
         class_of = np.asarray(automaton.alphabet.class_of)
         self.class_of = class_of.astype(np.int64)
@@ -81,20 +81,20 @@ class TransitionTables:
                    for q in range(nq)]
         per = [[np.flatnonzero(table[q] == t) for t in range(nq)] for q in range(nq)]
         width = max(len(c) for row in per for c in row)
-        self.classes = np.full((nq, nq, width), -1, dtype=np.int64)
+        self.classes = np.full((nq, nq, width), -1)
         self.num_classes_to = np.zeros((nq, nq), dtype=np.int64)
         for q in range(nq):
             for t in range(nq):
                 self.classes[q, t, : len(per[q][t])] = per[q][t]
                 self.num_classes_to[q, t] = len(per[q][t])
         self.successor = self.num_classes_to > 0
-        reach = self.successor | np.eye(nq, dtype=bool)
-        for _ in range(max(1, int(np.ceil(np.log2(max(nq, 2)))))):
-            reach = reach | ((reach.astype(np.int64) @ reach.astype(np.int64)) > 0)
-        self.exits = (self.successor & ~(reach & reach.T)).astype(np.int32)
+        reach = self.successor | np.eye(nq, dtype=bool)  # reach[q, t]: t reachable from q
+        while not (reach == (closer := reach | (reach @ reach))).all():  # squaring: log2(nq)
+            reach = closer
+        self.exits = np.where(self.successor & ~(reach & reach.T), 1.0, 0.0)
         mwidth = max(len(m) for m in self.minterms)
-        self.minterm_table = np.full((nc, mwidth), -1, dtype=np.int64)
-        self.num_minterms = np.asarray([len(m) for m in self.minterms], dtype=np.int64)
+        self.minterm_table = np.zeros((nc, mwidth), np.int64)
+        self.num_minterms = np.asarray([len(m) for m in self.minterms])
         for c, m in enumerate(self.minterms):
             self.minterm_table[c, : len(m)] = m
 
@@ -113,7 +113,7 @@ def least_used_step(
     ``tables.targets[q]``, in that order), ``pick(options)`` one of ``options`` uniformly: the
     caller's source of randomness."""
     targets = tables.targets[q]
-    counts = np.array([used.get((q, t), 0) for t in targets], dtype=np.float64)
+    counts = np.array([used.get((q, t), 0) for t in targets])
     target = targets[int(pick_least(counts))]
     used[(q, target)] = used.get((q, target), 0) + 1
     return target, int(pick(tables.to[q][target]))
@@ -162,13 +162,13 @@ class LeastUsedWalks:
         lengths = self.lengths(n, max_length, rng, min_length, mean_length)
         width = max_length if mean_length is None else int(lengths.max(initial=0))
         words = np.zeros((n, width, len(self.events)), dtype=bool)
-        counts = np.repeat(tb.exits[None], n, axis=0)
-        q = np.full(n, start_state, dtype=np.int64)
+        counts = np.repeat(tb.exits[None], n, axis=0)  # float, like the tie-break noise
+        q = np.full(n, start_state)
         rows = np.arange(n)
         m = np.zeros(n, dtype=np.int64)
-        left = np.zeros(n, dtype=np.int64)  # steps the current run still repeats
+        left = np.zeros(n)  # steps the current run still repeats (whole numbers)
         for i in range(width):
-            used = counts[rows, q].astype(np.float64)
+            used = counts[rows, q]  # a copy (fancy indexing)
             used[~tb.successor[q]] = np.inf
             target = least_used(used, rng)
             k = tb.num_classes_to[q, target]
@@ -181,10 +181,10 @@ class LeastUsedWalks:
             if run_mean > 1:
                 left = np.where(repeat, left - 1, rng.geometric(1.0 / run_mean, size=n) - 1)
             words[:, i, self.read_cols] = minterm_bits(m, len(self.read_cols))
-            if len(self.unread_cols):
-                words[:, i, self.unread_cols] = rng.random((n, len(self.unread_cols))) < self.noise
+            # (no unread events: an empty draw, which leaves the random stream where it was)
+            words[:, i, self.unread_cols] = rng.random((n, len(self.unread_cols))) < self.noise
             q = target
-        words[np.arange(width)[None, :] >= lengths[:, None]] = False
+        words &= (np.arange(width)[None, :] < lengths[:, None])[:, :, None]  # past the end: 0
         return words, lengths
 
     def sample_mixed(
@@ -205,11 +205,8 @@ class LeastUsedWalks:
             parts.append(self.sample(k, max_length, rng, start_state, mean_length=mean_length,
                                      run_mean=run_mean))
         width = max(w.shape[1] for w, _ in parts)
-        words = np.zeros((n, width, len(self.events)), dtype=bool)
-        row = 0
-        for w, _ in parts:
-            words[row : row + len(w), : w.shape[1]] = w
-            row += len(w)
+        words = np.concatenate([np.pad(w, ((0, 0), (0, width - w.shape[1]), (0, 0)))
+                                for w, _ in parts])
         return words, np.concatenate([ln for _, ln in parts])
 
     @staticmethod

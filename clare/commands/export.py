@@ -9,7 +9,10 @@ through the runtime's numpy engine: every decoded state of ``--parity-steps`` ra
 and of every word up to ``--parity-depth`` must be identical, and the outputs within
 ``--tolerance``. Exit 0 when written, 1 when parity fails or the certificate is stale, 2 on bad
 usage. ``--policy POLICY_DIR`` adds the learned policy's actor as ``policy_actor.onnx``, checked
-against the torch actor the same way (docs/export.md, *Policy*).
+against the torch actor the same way (docs/export.md, *Policy*). ``--encoder`` adds the
+model's sentence encoder (``encoder.onnx`` + ``tokenizer.json``), checked against
+sentence-transformers, so that ``Bundle.reset(instruction)`` embeds a new instruction without
+torch (docs/export.md, *New instructions*).
 """
 
 from __future__ import annotations
@@ -42,6 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--policy", metavar="POLICY_DIR",
                         help="also export the learned policy of `clare train-policy` (its "
                         "actor, parity checked against torch)")
+    parser.add_argument("--encoder", action="store_true",
+                        help="also export the model's sentence encoder (ONNX + tokenizer.json, "
+                        "parity checked against sentence-transformers; ~90 MB for MiniLM), so "
+                        "the robot can embed new instructions without torch")
     parser.add_argument("--no-certificate", action="store_true",
                         help="do not include MODEL_DIR/certificate.json")
     parser.add_argument("--force", action="store_true", help="replace BUNDLE if it exists")
@@ -67,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"{args.policy}: no such policy directory",
                          hint="create one with `clare train-policy`")
     manifest = export(model_dir, args.output, config, force=args.force,
-                      use_certificate=not args.no_certificate, policy_dir=args.policy)
+                      use_certificate=not args.no_certificate, policy_dir=args.policy,
+                      encoder=args.encoder)
     out = Path(args.output)
     if args.json:
         doc = {k: manifest[k] for k in ("content_hash", "files", "parity", "certificate_status",

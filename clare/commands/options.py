@@ -183,6 +183,17 @@ def add_verification(parser: argparse.ArgumentParser, lengths: bool = True) -> N
                         "extracted/NAME.json, drawable with `clare show`)")
 
 
+def add_starts(parser: argparse.ArgumentParser) -> None:
+    """``--starts snap|raw``: how a sentence start of a distilled tracker is checked (default:
+    :data:`clare.distill.starts.START_MODE`, the way ``Tracker.reset`` runs one)."""
+    from clare.distill.starts import START_MODE, START_MODES
+
+    parser.add_argument("--starts", choices=START_MODES, default=START_MODE,
+                        help="sentence starts as Tracker.reset runs them: 'snap' decodes the "
+                        "sentence and goes on from that state's canonical start, 'raw' from the "
+                        f"sentence's own hidden state (default {START_MODE}; docs/verify.md)")
+
+
 def suite_config(args: argparse.Namespace) -> Any:
     """The :class:`~clare.verify.settings.SuiteConfig` of :func:`add_verification`'s options
     (0 skips a method), range-checked; ``args.seed`` seeds the checks' random words."""

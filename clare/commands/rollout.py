@@ -7,8 +7,9 @@ description). The initial step (after h0 = 0, or h0 = E(--init)) comes first. Th
 with none; a word starting with ``-`` is passed as ``--word=-;spotted_enemy``.
 
 The decoded task and start state are printed with their probabilities; below ``--threshold``
-(default 0.6) the command refuses (exit 1) and names the two best candidates; ``--snap`` starts
-from the decoded state's canonical hidden state (what ``clare verify`` checked).
+(default 0.6) the command refuses (exit 1) and names the two best candidates. ``--starts snap``
+(the default, :mod:`clare.distill.starts`) goes on from the decoded state's canonical hidden state
+(what ``clare verify`` checked), ``--starts raw`` from the sentence's own.
 
 ``--json`` prints ``{"task": name, "start": {...}, "steps": [{"state": name, "task": name,
 "events": [...], "outputs": {label: probability}}]}`` (``task``: the task decoded at the
@@ -38,15 +39,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="refuse (exit 1) when the decoded task or start state has a "
                         "confidence below P, naming the two best candidates (default 0.6; "
                         "0 never refuses)")
-    parser.add_argument("--snap", action="store_true",
-                        help="start from the decoded task's and state's canonical hidden state "
-                        "(the start clare verify checks) instead of the sentence's own")
+    from clare.commands import options
+
+    options.add_starts(parser)
+    # the flag of the release before snapping became the default
+    parser.add_argument("--snap", dest="starts", action="store_const", const="snap",
+                        help=argparse.SUPPRESS)
     parser.add_argument("--json", action="store_true", help="print JSON (see the module doc)")
     parser.add_argument("--cache-dir", metavar="DIR", default=None, help="embedding cache")
 
 
 def rollout(tracker, task: str, init: str | None, word: list,  # noqa: ANN001
-            threshold: float | None = None, snap: bool = False) -> dict:
+            threshold: float | None = None, snap: bool | None = None) -> dict:
     """The rollout as the JSON document (module docstring)."""
     vectors = [tracker.vector(step) for step in word]
     steps = []
@@ -96,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     if args.threshold is not None and not 0.0 <= args.threshold <= 1.0:
         raise UsageError(f"--threshold must be in [0, 1], got {args.threshold}")
     threshold = THRESHOLD if args.threshold is None else args.threshold
-    doc = rollout(tracker, args.task, args.init, word, threshold, args.snap)
+    doc = rollout(tracker, args.task, args.init, word, threshold, args.starts == "snap")
     if args.json:
         print(json.dumps(doc, indent=1))
         return 0

@@ -47,8 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "scenario's horizon)")
     parser.add_argument("--epochs", type=int, default=10, metavar="N",
                         help="PPO epochs per iteration (default 10)")
-    parser.add_argument("--minibatch", type=int, default=2048, metavar="N",
-                        help="(world, step) samples per minibatch (default 2048)")
+    parser.add_argument("--minibatch", type=int, default=128, metavar="N",
+                        help="(world, step) samples per minibatch (default 128: 78 Adam "
+                             "steps per 1,000 frames at 10 epochs; docs/policy.md)")
     parser.add_argument("--critic", choices=("mappo", "ippo"), default="mappo")
     parser.add_argument("--lr", type=float, default=3e-4)
     parser.add_argument("--baseline", choices=("vanilla", "shaped"), default=None,

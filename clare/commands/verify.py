@@ -33,6 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="check your own model: FACTORY() from MODULE returns it "
                         "(e.g. mypkg.rnn:load); needs --task FILE")
     options.add_verification(parser)
+    options.add_starts(parser)
     parser.add_argument("--init-sentences", metavar="FILE",
                         help="sentences per state for NL initialisation (JSON object or "
                         "'state: sentence' lines)")
@@ -152,7 +153,8 @@ def run(args: argparse.Namespace) -> int:
     check_writable(out, what="certificate")  # before the work, not after it
     tracker = Tracker.load(model_dir)
     with torch_threads(args.threads):
-        cert, extractions = verify_tracker(tracker, model_dir, config, sentences, args.task)
+        cert, extractions = verify_tracker(tracker, model_dir, config, sentences, args.task,
+                                           starts=args.starts)
     certificate.write(cert, out)  # atomic
     if extractions:
         from clare.automata.io_json import dump

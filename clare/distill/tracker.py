@@ -42,6 +42,7 @@ import torch
 
 from clare.distill.checkpoint import finite, read_model
 from clare.distill.model import TrackerNet
+from clare.distill.starts import START_MODE
 from clare.errors import DistillError
 
 TextOrTexts = str | Sequence[str | None] | np.ndarray | torch.Tensor | None
@@ -298,7 +299,7 @@ class Tracker:
 
     def reset(self, task_text: TextOrTexts, init_text: TextOrTexts = None,
               batch: int = 1, *, threshold: float | None = None,
-              snap: bool = False) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
+              snap: bool | None = None) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
         """Start B robots on a task (optionally in the sub-task ``init_text`` names).
 
         What the start step decoded is in :attr:`decisions` (one :class:`StartDecision` per
@@ -308,7 +309,10 @@ class Tracker:
         ``snap``, each robot's task context and hidden state are replaced by the decoded task's
         canonical ones: the context of its ``TASK`` sentence and the start step from h0 = 0
         (the initial state) or from E(the decoded state's description), exactly the starts
-        ``clare verify`` checks."""
+        ``clare verify`` checks. ``snap=None``: :data:`clare.distill.starts.START_MODE`
+        (snap), the mode ``clare verify`` and the pipeline check by default."""
+        if snap is None:
+            snap = START_MODE == "snap"
         ctx = self.context(task_text)
         h = self.start(ctx, init_text, batch)
         if ctx.shape[0] == 1 and h.shape[0] > 1:
@@ -412,9 +416,11 @@ class Tracker:
         out = self.outputs(self._h)
         return out.state.numpy(), out.probs.numpy(), self._h
 
-    def bind(self, task_text: str, automaton: str | None = None) -> BoundTracker:
-        """This tracker fixed to one task (the ``clare.verify`` protocol, module docstring)."""
-        return BoundTracker(self, task_text, automaton)
+    def bind(self, task_text: str, automaton: str | None = None, *,
+             snap: bool = False) -> BoundTracker:
+        """This tracker fixed to one task (the ``clare.verify`` protocol, module docstring);
+        ``snap``: sentence starts are snapped as :meth:`reset` snaps them."""
+        return BoundTracker(self, task_text, automaton, snap=snap)
 
     # -- timing --------------------------------------------------------------------------------
 
@@ -446,9 +452,11 @@ class BoundTracker:
     #: ``initial_hidden(batch, sentence)`` grounds h0 in a sentence (clare.verify's capability)
     takes_sentences = True
 
-    def __init__(self, tracker: Tracker, task_text: str, automaton: str | None = None) -> None:
+    def __init__(self, tracker: Tracker, task_text: str, automaton: str | None = None, *,
+                 snap: bool = False) -> None:
         self.tracker = tracker
         self.task_text = task_text
+        self.snap = snap
         self.ctx = tracker.context(task_text)
         self.events = tracker.events
         self.labels = tracker.states
@@ -470,7 +478,17 @@ class BoundTracker:
 
     @torch.no_grad()
     def initial_hidden(self, batch: int, sentence: str | None = None) -> torch.Tensor:
-        return self.tracker.start(self.ctx, sentence, batch)
+        """h after the start step from ``sentence``; with ``snap``, the canonical start of the
+        state it decodes to (:meth:`Tracker.reset`), when that is a state of this task (else the
+        raw start, whose wrong output the checks report at step 0)."""
+        h = self.tracker.start(self.ctx, sentence, batch)
+        if not self.snap or sentence is None:
+            return h
+        d = self.tracker.decide(h[:1])[0]
+        task = self.tracker.tasks[self.task_index]
+        if d.task != task or d.state not in self.tracker._task_states(task):
+            return h
+        return self.tracker.canonical(task, d.state)[1].expand(batch, -1).contiguous()
 
     @torch.no_grad()
     def step_hidden(self, h: torch.Tensor, events: Any) -> torch.Tensor:

@@ -124,11 +124,51 @@ def _policy(policy_dir: Path, manifest: dict[str, Any], tolerance: float,
     return data, entry
 
 
+ENCODER_FILE = "encoder.onnx"
+TOKENIZER_FILE = "tokenizer.json"
+
+
+def _encoder(tracker: Any, sentences: list[str], tolerance: float) -> tuple[dict[str, bytes],
+                                                                           dict[str, Any]]:
+    """The tracker's sentence encoder as ONNX + its tokenizer, and their manifest entry, parity
+    checked against the torch encoder (ExportError if not)."""
+    from clare.distill.encoders import SentenceTransformerEncoder, get_encoder
+    from clare.export import encoder_graph
+    from clare.runtime.encoder import OnnxSentenceEncoder
+
+    info = tracker.meta.get("encoder", {})
+    ref = get_encoder(info.get("id"), cache=False)
+    if not isinstance(ref, SentenceTransformerEncoder):
+        raise ExportError(f"the model's sentence encoder {info.get('id')!r} is not a "
+                          "sentence-transformers model, so it cannot be exported",
+                          hint="leave out --encoder (the bundle still caches the embeddings of "
+                          "its task and sub-task sentences)")
+    data, cfg = encoder_graph.build(ref.path, producer=f"clare {_versions()['clare']}")
+    if cfg["dim"] != int(info.get("dim", cfg["dim"])):
+        raise ExportError(f"the encoder at {ref.path} gives {cfg['dim']}-d embeddings, the "
+                          f"model was trained on {info.get('dim')}-d ones")
+    tok = (ref.path / "tokenizer.json").read_bytes()
+    cfg = {**cfg, "id": ref.id}
+    res = encoder_graph.check(ref, OnnxSentenceEncoder(data, tok, cfg), sentences, tolerance)
+    if not res.passed:
+        raise ExportError(f"the exported sentence encoder disagrees with {ref.id}: max |diff| "
+                          f"{res.max_abs_diff:.1e} > {tolerance:.0e} (min cosine "
+                          f"{res.min_cosine:.7f}) on {res.count} sentences")
+    entry = {"graph": ENCODER_FILE, "tokenizer": TOKENIZER_FILE, "config": cfg,
+             "source": str(ref.path), "inputs": encoder_graph.INPUTS,
+             "outputs": encoder_graph.OUTPUTS,
+             "tokenization": "tokenizers (tokenizer.json), text stripped, [CLS] text [SEP], "
+             f"truncated to {cfg['max_seq_length']} tokens, a batch padded with 0",
+             "parity": res.to_dict()}
+    return {ENCODER_FILE: data, TOKENIZER_FILE: tok}, entry
+
+
 def export(model_dir: str | Path, out: str | Path, parity: ParityConfig | None = None,
            force: bool = False, use_certificate: bool = True,
-           policy_dir: str | Path | None = None) -> dict[str, Any]:
-    """Export ``model_dir`` (and the learned policy of ``policy_dir``) to the bundle directory
-    ``out``; returns the manifest."""
+           policy_dir: str | Path | None = None, encoder: bool = False) -> dict[str, Any]:
+    """Export ``model_dir`` (and the learned policy of ``policy_dir``; with ``encoder``, the
+    sentence encoder, for new instructions) to the bundle directory ``out``; returns the
+    manifest."""
     parity = ParityConfig() if parity is None else parity
     from clare.distill.tracker import Tracker
     from clare.verify.certificate import model_hash
@@ -166,6 +206,8 @@ def export(model_dir: str | Path, out: str | Path, parity: ParityConfig | None =
         "certificate": cert,
         "certificate_status": cert_status,
         "policy": None,
+        # the sentence encoder as ONNX (clare export --encoder), for new instructions
+        "sentence_encoder": None,
         # the engine a robot runs by default (Bundle.load(engine=None)); both engines pass the
         # parity checks below and are both checked by `clare verify BUNDLE`
         "runtime": {"engine": "numpy", "engines": ["numpy", "onnx"]},
@@ -187,6 +229,9 @@ def export(model_dir: str | Path, out: str | Path, parity: ParityConfig | None =
         data, manifest["policy"] = _policy(Path(policy_dir), manifest, parity.tolerance,
                                            parity.seed)
         files[POLICY_FILE] = data
+    if encoder:
+        enc_files, manifest["sentence_encoder"] = _encoder(tracker, sentences, parity.tolerance)
+        files.update(enc_files)
     manifest["files"] = {name: sha256_bytes(data) for name, data in sorted(files.items())}
     manifest["content_hash"] = content_hash(manifest)
     out.parent.mkdir(parents=True, exist_ok=True)

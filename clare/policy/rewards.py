@@ -7,11 +7,14 @@ over an existing scenario needs no new reward code:
 
 * progress is measured on the automaton: ``d(q)``, the number of steps from state q to an
   accepting state (:func:`clare.automata.paths.distance_to_accept`);
-* reward of robot i for one step from world s to s' while the team's segment works on sub-task
-  ``k``::
+* reward of robot i for one step from world s to s', robot i's automaton in state ``k`` before
+  the step (its own sub-task: per-robot automata move on at different steps)::
 
       r_i = w (c_k,i(s) - gamma c_k,i(s'))          potential-based shaping, Phi = -c (Ng 1999;
-                                                    gamma = 1 by default, see RewardConfig)
+                                                    gamma = 1 by default, see RewardConfig);
+                                                    the same state's cost at both ends, so a
+                                                    step that changes the state pays no jump
+                                                    between two states' costs
             + B [some robot's d(q) decreased]       the automaton left the state forward
             - P [some robot's d(q) increased]       it regressed
             + S [world success in an accepting state]
@@ -48,14 +51,15 @@ class RewardConfig:
     sparse: bool = False
 
 
-def subtask_costs(scenario, names: tuple[str, ...], which: torch.Tensor) -> torch.Tensor:
-    """(envs, robots) cost-to-go, environment e on sub-task ``names[which[e]]``."""
-    out = torch.zeros(scenario.world.batch_dim, scenario.n_robots, device=scenario.world.device)
-    for k, name in enumerate(names):
-        mask = which == k
-        if bool(mask.any()):
-            out = torch.where(mask[:, None], scenario.subtask_cost(name), out)
-    return out
+def all_costs(scenario, names: tuple[str, ...]) -> torch.Tensor:
+    """(states, envs, robots): every sub-task's cost-to-go in the current world."""
+    return torch.stack([scenario.subtask_cost(name) for name in names])
+
+
+def own_cost(costs: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+    """(envs, robots) cost of each robot's own sub-task ``q`` (envs, robots) from
+    :func:`all_costs`'s (states, envs, robots)."""
+    return torch.gather(costs, 0, q[None]).squeeze(0)
 
 
 def collisions(pos: torch.Tensor, radius: float) -> torch.Tensor:

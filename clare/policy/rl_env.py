@@ -10,12 +10,16 @@ runs a *segment*:
   state and its tracker hidden state ``h`` is what the tracker holds after a shortest word that
   ends in it (the thesis's "retrieving matching RNN rollouts");
 * every step: robots act, the world steps, team events aggregate the events, each robot's DFA
-  and tracker step on its own aggregated vector, the sub-task reward is paid
-  (:mod:`clare.policy.rewards`);
-* it *terminates* when the automaton leaves the state forward or backward (or, in an accepting
-  state of a non-continuing scenario, on world success) and is *truncated* at ``horizon`` (a
-  time-out or a sideways move between accepting states is a truncation, so its value is
-  bootstrapped, never zeroed).
+  and tracker step on its own aggregated vector, each robot is paid the sub-task reward of its
+  own state (:mod:`clare.policy.rewards`);
+* it *terminates* when some robot's automaton regresses, on world success in an accepting
+  state of a non-continuing scenario, or when *every* robot has left the segment's state
+  forward into a non-accepting state (into an accepting one the segment goes on: acceptance is
+  judged there, by the world's success or the horizon); it is *truncated* at ``horizon`` or on
+  a sideways move between accepting states (its value is bootstrapped, never zeroed). A
+  segment succeeds when every robot has left its state forward (or on world success) and
+  nobody regressed. (The first version ended the segment at the first robot's step: the
+  team was never trained past it.)
 
 ``mode="full"`` runs whole-task episodes from the initial state instead (the single-stage
 baselines of thesis figure 4.14), with ``h`` the task sentence's embedding in place of the
@@ -35,7 +39,7 @@ import torch
 from clare.automata.automaton import Automaton
 from clare.automata.paths import distance_to_accept, shortest_word
 from clare.errors import SimulationError
-from clare.policy.rewards import RewardConfig, subtask_costs, subtask_reward
+from clare.policy.rewards import RewardConfig, all_costs, own_cost, subtask_reward
 from clare.policy.scenarios import scenario_class
 from clare.policy.team_events import TeamEvents
 from clare.policy.tracking import event_columns
@@ -134,6 +138,9 @@ class _TaskWorlds:
         self.q = torch.zeros(b, n, dtype=torch.long, device=device)
         self.t = torch.zeros(b, dtype=torch.long, device=device)
         self.h: torch.Tensor | None = None
+        self.costs: torch.Tensor | None = None  # (states, envs, robots) every state's cost
+        self.advanced = torch.zeros(b, dtype=torch.bool, device=device)  # all robots moved on
+        self.dist_t = torch.as_tensor(np.asarray(self.dist), device=device)
         self.gen = torch.Generator(device="cpu").manual_seed(seed)
 
     def dfa_step(self, ev: torch.Tensor) -> torch.Tensor:
@@ -219,23 +226,12 @@ class SubtaskEnv:
                 w.sc.prepare_subtask(name, m)
         w.q = torch.where(mask[:, None], w.which[:, None], w.q)
         w.t = torch.where(mask, 0, w.t)
+        w.advanced = torch.where(mask, False, w.advanced)
         k = self.worlds.index(w)
         h0 = self.htab[k][w.which][:, None].expand(-1, self.n_robots, -1)
         w.h = h0.clone() if w.h is None else torch.where(mask[:, None, None], h0, w.h)
-        w.cost = subtask_costs(w.sc, w.names, w.which) if self._shaped_by_segment() else \
-            self._current_costs(w)
-
-    def _shaped_by_segment(self) -> bool:
-        return self.cfg.mode == "subtask"
-
-    def _current_costs(self, w: _TaskWorlds) -> torch.Tensor:
-        """Full-task episodes: each robot's cost is that of its own current state."""
-        out = torch.zeros_like(w.q, dtype=torch.float32)
-        for k, name in enumerate(w.names):
-            m = w.q == k
-            if bool(m.any()):
-                out = torch.where(m, w.sc.subtask_cost(name), out)
-        return out
+        costs = all_costs(w.sc, w.names)
+        w.costs = costs if w.costs is None else torch.where(mask[None, :, None], costs, w.costs)
 
     def _obs(self, w: _TaskWorlds) -> torch.Tensor:
         return torch.stack([w.sc.observation(r) for r in w.sc.robots], dim=1)
@@ -243,6 +239,7 @@ class SubtaskEnv:
     def reset(self) -> dict[str, torch.Tensor]:
         for w in self.worlds:
             w.h = None
+            w.costs = None
             self._start(w, torch.ones(self.cfg.n_envs, dtype=torch.bool, device=self.device))
         return self._gather()
 
@@ -292,23 +289,31 @@ class SubtaskEnv:
         for k, w in enumerate(self.worlds):
             sc = w.sc
             a, pos, ev, q_prev, q_now = stepped[k]
-            cost_now = (subtask_costs(sc, w.names, w.which) if self._shaped_by_segment()
-                        else None)
+            # each robot is paid the progress on the sub-task it worked on during the step
+            # (its state before the step), measured by that sub-task's cost at both ends
+            costs_now = all_costs(sc, w.names)
+            cost_prev = own_cost(w.costs, q_prev)
+            cost_now = own_cost(costs_now, q_prev)
+            w.costs = costs_now
             w.q = q_now
-            if cost_now is None:
-                cost_now = self._current_costs(w)
             world_ok = sc.success() & w.accepting[q_now].all(-1)
-            sr = subtask_reward(self.reward_cfg, w.dist, q_prev, q_now, w.cost, cost_now,
+            sr = subtask_reward(self.reward_cfg, w.dist, q_prev, q_now, cost_prev, cost_now,
                                 world_ok, a, pos, sc.robot_radius)
-            w.cost = cost_now
             w.t = w.t + 1
+            final = world_ok & (not sc.CONTINUING)
             if self.cfg.mode == "subtask":
-                left = sr.forward | sr.regress
-                term = left | (world_ok & (not sc.CONTINUING))
-                trunc = ~term & (sr.changed | (w.t >= self.cfg.horizon))
-                ok = sr.forward | world_ok
+                # the segment's sub-task is done when every robot has left its state forward;
+                # into a non-accepting state that ends the segment, into an accepting one it
+                # goes on (acceptance is judged there: the world's own success or the horizon)
+                seg_d = w.dist_t[w.which]
+                moved_on = (w.dist_t[q_now] < seg_d[:, None]).all(-1)
+                w.advanced = w.advanced | moved_on
+                sideways = sr.changed & ~sr.forward & ~sr.regress
+                term = sr.regress | final | (moved_on & ~w.accepting[q_now].all(-1))
+                trunc = ~term & (sideways | (w.t >= self.cfg.horizon))
+                ok = ~sr.regress & (w.advanced | world_ok)
             else:
-                term = world_ok & (not sc.CONTINUING)
+                term = final
                 trunc = ~term & (w.t >= self.cfg.horizon)
                 ok = world_ok
             finals.append(self._obs(w))
@@ -316,7 +321,7 @@ class SubtaskEnv:
             rewards.append(sr.reward)
             terms.append(term)
             truncs.append(trunc)
-            succ.append(ok & term)
+            succ.append(ok & (term | trunc))
             done = term | trunc
             if bool(done.any()):
                 self._start(w, done)

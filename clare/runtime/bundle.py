@@ -11,7 +11,9 @@
 ``reset`` takes the instruction (a task sentence) or a task name; ``init`` optionally starts the
 robots in a sub-task, named by a state or by a sentence (thesis 4.5, h0 = E(sentence)). Sentences
 are looked up in the bundle's cached embeddings; a sentence the bundle does not cache needs an
-encoder (``Bundle.load(..., encoder=...)``, anything with ``encode(list[str]) -> [N, d]``).
+encoder: the bundle's own (``clare export --encoder``: ONNX + the ``tokenizers`` package, no
+torch; :mod:`clare.runtime.encoder`), or ``Bundle.load(..., encoder=...)``, anything with
+``encode(list[str]) -> [N, d]``.
 
 ``action`` is None unless the bundle holds a policy (``clare export --policy``) and ``step`` is
 given the team's observations: ``bundle.step(events, obs=obs)``; :meth:`Bundle.act` runs the
@@ -28,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from clare.distill.starts import START_MODE
 from clare.runtime import engines
 from clare.runtime.manifest import BundleError, read
 
@@ -73,6 +76,13 @@ class Bundle:
         self.automata: list[dict[str, Any]] = manifest["automata"]
         self.engine = engines.make(engine, {k: files[v] for k, v in manifest["graphs"].items()},
                                    threads)
+        #: the bundle's own sentence encoder (clare export --encoder) when none is given
+        if encoder is None and manifest.get("sentence_encoder"):
+            from clare.runtime.encoder import OnnxSentenceEncoder
+
+            entry = manifest["sentence_encoder"]
+            encoder = OnnxSentenceEncoder(files[entry["graph"]], files[entry["tokenizer"]],
+                                          entry["config"], threads)
         self.encoder = encoder
         #: the learned policy's actor (``clare export --policy``), or None
         self.policy = None
@@ -122,8 +132,9 @@ class Bundle:
             if self.encoder is None:
                 raise BundleError(
                     f"the bundle caches no embedding of {todo[0]!r} and has no encoder",
-                    hint="use a task name or a cached sentence (Bundle.sentences), or load "
-                    "with encoder=... (docs/export.md, 'New instructions')")
+                    hint="use a task name or a cached sentence (Bundle.sentences), export "
+                    "the bundle with --encoder, or load it with encoder=... (docs/export.md, "
+                    "'New instructions')")
             vecs = np.asarray(self.encoder.encode(todo), dtype=np.float32)
             for t, v in zip(todo, vecs, strict=True):
                 self._embeddings[t] = v
@@ -151,9 +162,13 @@ class Bundle:
     # -- stepping ------------------------------------------------------------------------------
 
     def reset(self, instruction: Texts = None, *, task: str | Sequence[str] | None = None,
-              init: Texts = None, batch: int = 1) -> Step:
+              init: Texts = None, batch: int = 1, snap: bool | None = None) -> Step:
         """Start ``batch`` robots on an instruction (sentence) or task (name); returns the
-        decoded start step."""
+        decoded start step. ``snap`` (default :data:`clare.distill.starts.START_MODE`, as
+        ``Tracker.reset``): each robot goes on from the canonical start of the task and state
+        its start step decoded (the task's own sentence, h0 = 0 or E(the state's description)),
+        the start ``clare verify`` checks; a decoded state that is not a state of the decoded
+        task is refused (:class:`BundleError`)."""
         if (instruction is None) == (task is None):
             raise BundleError("give an instruction or a task name (one of them)")
         if task is not None:
@@ -182,6 +197,8 @@ class Bundle:
         if ctx.shape[0] == 1 and rows > 1:
             ctx = np.ascontiguousarray(np.broadcast_to(ctx, (rows, ctx.shape[1])))
         h, logits = self.engine.start(h0, ctx)
+        if START_MODE == "snap" if snap is None else snap:
+            ctx, h, logits = self._snap(ctx, h, logits)
         self._ctx, self._h = ctx, h
         decoded_task = logits[:, : self._nt].argmax(-1)
         self._task = np.asarray([decoded_task[r] if (j := idx[r if len(idx) > 1 else 0]) is None
@@ -192,6 +209,32 @@ class Bundle:
             self._hot = self.engine.one_robot(h, ctx, self._nt)
             self._desc0 = self._desc[int(self._task[0])]
         return self._result(logits)
+
+    def _snap(self, ctx: np.ndarray, h: np.ndarray,
+              logits: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every row replaced by the canonical start of its decoded (task, state)."""
+        nt = self._nt
+        tasks, states = logits[:, :nt].argmax(-1), logits[:, nt:].argmax(-1)
+        memo: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        ctx, h, logits = ctx.copy(), h.copy(), logits.copy()
+        for r, key in enumerate(zip(tasks.tolist(), states.tolist(), strict=True)):
+            if key not in memo:
+                j, q = key
+                a = self.automata[j]
+                name = self.states[q]
+                if name not in {st["name"] for st in a["states"]}:
+                    raise BundleError(
+                        f"cannot snap: the start decodes to {name!r}, which is not a sub-task "
+                        f"of {self.tasks[j]!r}", hint="rephrase the instruction, or reset with "
+                        "snap=False to run the sentence's own start")
+                c = self.engine.context(self.embed([a["task"]]))
+                h0 = np.zeros((1, self.engine_dim), dtype=np.float32)
+                if name != a.get("initial") and self._desc[j][q]:  # as Tracker.canonical
+                    h0 = self.embed([self._desc[j][q]])
+                hc, lc = self.engine.start(h0, c)
+                memo[key] = (c[0], hc[0], lc[0])
+            ctx[r], h[r], logits[r] = memo[key]
+        return ctx, h, logits
 
     @property
     def engine_dim(self) -> int:
@@ -242,7 +285,13 @@ class Bundle:
         out = self._step(events)
         if obs is None:
             return out
-        action = self.act(obs)[: self._h.shape[0]]
+        h = self._h
+        rows = getattr(self.policy, "act_rows", None)
+        if rows is not None and type(obs) is np.ndarray and obs.dtype == np.float32 \
+                and obs.ndim == 2 and obs.shape[0] >= h.shape[0]:
+            action = rows(obs, h)  # only the bundle's robots' rows (the numpy policy)
+        else:
+            action = self.act(obs)[: h.shape[0]]
         return Step(out.state, out.description, action[0] if self._single else action,
                     out.index, out.task, out.logits)
 

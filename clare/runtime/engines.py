@@ -109,7 +109,7 @@ class NumpyEngine:
         self._b_cat = np.concatenate([w["b_1"], w["b_h"]])
         #: the last h returned by start/step (read-only) and its W_h h + b_h
         self._last: tuple[np.ndarray, np.ndarray] | None = None
-        self._one = _OneRobot(w, self._w_s_t, self._b_s)
+        self._one = _OneRobot(w, self._w_s_t, self._b_s, self.threads)
 
     def _threaded(self, fn, *args):
         blas = self._blas
@@ -192,16 +192,19 @@ class NumpyEngine:
 
 class _OneRobot:
     """The event step of one robot: preallocated buffers and as few numpy calls as the algebra
-    allows (for one robot each numpy call, ~0.5 us, weighs against the ~15 us of arithmetic).
+    allows (for one robot each numpy call, ~0.5-1.5 us, weighs against the arithmetic).
 
-    - biases ride in an extra weight column against a constant 1 in the vector;
-    - one product ``[W_1; W_h / 2] [h'; 1]`` both decodes h' and prepares the next step's
-      recurrent term;
+    - biases ride in an extra weight row against a constant 1 in the vector;
+    - one product ``[h'; 1]^T [W_1; W_h / 2]^T`` both decodes h' and prepares the next step's
+      recurrent term. The weights are stored transposed, ``[d + 1, k + 3d]`` row-major, so that
+      OpenBLAS runs its column (axpy) kernel: on one thread 1.4-1.5x faster than the
+      row (dot) kernel of ``W x`` on this project's CPUs (docs/benchmarks.md, *third pass*);
+      with two or more BLAS threads ``W x`` is used (its kernel is the one OpenBLAS splits);
     - the r and z rows of W_h and of the input term are pre-scaled by 1/2 so that
-      sigma(x) = (1 + tanh(x/2)) / 2 costs one ``tanh`` for both gates; the n rows of W_h by 1/2
-      so that r * b_n = (1 + t_r) * b_n / 2;
-    - the input term W_e x + c is looked up per event vector (2^n rows, built once per context;
-      the row is found from the vector's bytes);
+      sigma(x) = (1 + tanh(x/2)) / 2 costs one ``tanh`` for both gates and one ``+ 1``; the n
+      rows of W_h by 1/2 so that r * b_n = (1 + t_r) * b_n / 2;
+    - the input term W_e x + c is looked up per event vector (2^n rows, built once per context,
+      kept as ready views of its r/z and n parts; the row is found from the vector's bytes);
     - every intermediate lives in a buffer allocated once; h and the logits alternate between
       two buffers, so what :meth:`step` returned stays valid through the next step.
 
@@ -211,20 +214,23 @@ class _OneRobot:
 
     MAX_EVENTS = 10  # above this the 2^n table is too big: compute W_e x + c per step
 
-    def __init__(self, w: dict[str, np.ndarray], w_s_t: np.ndarray, b_s: np.ndarray) -> None:
+    def __init__(self, w: dict[str, np.ndarray], w_s_t: np.ndarray, b_s: np.ndarray,
+                 threads: int = 1) -> None:
         d, k = int(w["W_h"].shape[1]), int(w["W_1"].shape[0])
         self.d, self.k = d, k
         #: rows [W_1; W_h / 2], with the biases as a last column: [k + 3d, d + 1]
         top = np.concatenate([w["W_1"], w["b_1"][:, None]], 1)
         rec = np.concatenate([w["W_h"], w["b_h"][:, None]], 1) * np.float32(0.5)
-        self.w_cat = np.ascontiguousarray(np.concatenate([top, rec], 0), dtype=np.float32)
-        self.w_2 = np.ascontiguousarray(np.concatenate([w["W_2"], w["b_2"][:, None]], 1))
+        w_cat = np.concatenate([top, rec], 0).astype(np.float32)
+        w_2 = np.concatenate([w["W_2"], w["b_2"][:, None]], 1).astype(np.float32)
         self.w_e = w["W_e"]
         self.scale_in = np.ones(3 * d, np.float32)
         self.scale_in[: 2 * d] = 0.5
         self.n_events = n = int(w["W_e"].shape[0])
         self.table_ctx: np.ndarray | None = None
         self.table: np.ndarray | None = None
+        #: per table row: its (r/z part, n part) views
+        self.rows: list[tuple[np.ndarray, np.ndarray]] = []
         codes = np.arange(1 << min(n, self.MAX_EVENTS))
         self.patterns = ((codes[:, None] >> np.arange(n)) & 1).astype(np.float32)
         #: bool event vector's bytes -> its table row
@@ -247,17 +253,34 @@ class _OneRobot:
         self.lv = [lg[0] for lg in self.logits]
         self.y = np.ones(k + 1, np.float32)  # [relu(W_1 h + b_1) | 1]
         self.yk = self.y[:k]
+        #: the products' operands by buffer: (left, right) of np.matmul, layout by thread count
+        self.threads = threads
+        if threads <= 1:
+            w_cat_t = np.ascontiguousarray(w_cat.T)
+            w_2_t = np.ascontiguousarray(w_2.T)
+            self.p_cat = [(xv, w_cat_t) for xv in self.xv]
+            self.p_2 = (self.y, w_2_t)
+        else:
+            w_cat = np.ascontiguousarray(w_cat)
+            self.p_cat = [(w_cat, xv) for xv in self.xv]
+            self.p_2 = (np.ascontiguousarray(w_2), self.y)
         self.t = np.empty(2 * d, np.float32)
         self.t_r, self.t_z = self.t[:d], self.t[d:]
+        # constants as arrays: a Python float operand costs ~0.9 us more per call than an array
+        self.ones = np.ones(2 * d, np.float32)
+        self.half = np.full(d, 0.5, np.float32)
+        self.zeros = np.zeros(k, np.float32)
         self.n = np.empty(d, np.float32)
         self.a = np.empty(3 * d, np.float32)  # the input term when there is no table
+        self.a_parts = (self.a[: 2 * d], self.a[2 * d :])
         self.cur = -1  # which buffer holds the current h (-1: none)
 
     def load(self, h: np.ndarray, ctx: np.ndarray) -> None:
         """Make ``h`` ``[1, d]`` the current state (one product), under context ``ctx``."""
         j = 1 if self.cur == 0 else 0
         self.hv[j][:] = h[0]
-        np.matmul(self.w_cat, self.xv[j], out=self.gv[j])
+        left, right = self.p_cat[j]
+        np.matmul(left, right, out=self.gv[j])
         self.cur = j
         self.set_context(ctx)
 
@@ -266,45 +289,47 @@ class _OneRobot:
             return
         self.table_ctx = ctx
         if self.n_events <= self.MAX_EVENTS:
-            self.table = np.ascontiguousarray(
+            self.table = table = np.ascontiguousarray(
                 (self.patterns @ self.w_e + ctx[0]) * self.scale_in, dtype=np.float32)
+            d2 = 2 * self.d
+            self.rows = [(r[:d2], r[d2:]) for r in table]
 
     def current(self, h: np.ndarray) -> bool:
         return self.cur >= 0 and h is self.h[self.cur]
 
-    def row(self, events: np.ndarray) -> np.ndarray:
-        """The (scaled) input term of the event vector ``events`` ``[n]``."""
+    def row(self, events: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The (scaled) input term of the event vector ``events`` ``[n]``: its r/z and n
+        parts."""
         if self.table is not None:
             if events.dtype != np.bool_:
                 events = events != 0
-            return self.table[self.code[events.tobytes()]]
+            return self.rows[self.code[events.tobytes()]]
         a = self.a
         np.matmul(np.asarray(events, np.float32), self.w_e, out=a)
         a += self.table_ctx[0]
         a *= self.scale_in
-        return a
+        return self.a_parts
 
-    def advance(self, a: np.ndarray) -> int:
-        """One step on the input row ``a``; returns the buffer now holding h' and its logits."""
+    def advance(self, a: tuple[np.ndarray, np.ndarray]) -> int:
+        """One step on the input row ``a`` (:meth:`row`); returns the buffer now holding h'
+        and its logits."""
         i = self.cur
         j = 1 - i
-        d2 = 2 * self.d
         t, n, hn = self.t, self.n, self.hv[j]
-        np.add(a[:d2], self.b_rz[i], out=t)
-        np.tanh(t, out=t)  # t = tanh(pre / 2): r = (1 + t_r) / 2, z = (1 + t_z) / 2
-        np.add(self.t_r, 1.0, out=n)
-        n *= self.b_n[i]  # r * b_n (b_n pre-halved)
-        n += a[d2:]
+        np.add(a[0], self.b_rz[i], out=t)
+        np.tanh(t, out=t)  # t = tanh(pre / 2)
+        t += self.ones  # t = [2 r | 2 z]
+        np.multiply(self.t_r, self.b_n[i], out=n)  # r * b_n (b_n pre-halved)
+        n += a[1]
         np.tanh(n, out=n)
         np.subtract(self.hv[i], n, out=hn)
-        t_z = self.t_z
-        t_z += 1.0
-        hn *= t_z
-        hn *= 0.5
+        hn *= self.t_z
+        hn *= self.half
         hn += n  # h' = n + z (h - n)
-        np.matmul(self.w_cat, self.xv[j], out=self.gv[j])
-        np.maximum(self.dec[j], 0.0, out=self.yk)
-        np.matmul(self.w_2, self.y, out=self.lv[j])
+        left, right = self.p_cat[j]
+        np.matmul(left, right, out=self.gv[j])
+        np.maximum(self.dec[j], self.zeros, out=self.yk)
+        np.matmul(*self.p_2, out=self.lv[j])
         self.cur = j
         return j
 
@@ -337,11 +362,13 @@ class _Hot:
         if blas is None:
             j = one.advance(one.row(events))
         else:
-            prev = blas(self.threads)
+            threads = self.threads
+            prev = blas(threads)
             try:
                 j = one.advance(one.row(events))
             finally:
-                blas(prev)
+                if prev != threads:
+                    blas(prev)
         return j, int(self.ls[j].argmax()), int(self.lt[j].argmax())
 
 

@@ -13,6 +13,8 @@ import numpy as np
 from clare.errors import SerializationError
 from clare.runtime.onnx_weights import initializers
 
+_NEG_INF = np.float32(-np.inf)
+
 
 def _as3(obs: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     obs = np.ascontiguousarray(obs, dtype=np.float32)
@@ -83,6 +85,16 @@ class NumpyPolicy:
             raise SerializationError(f"the policy graph has no {name} weights")
         return out
 
+    def _head(self, y: np.ndarray) -> np.ndarray:
+        """The MLP head on [z || h]: tanh between layers, the last layer linear."""
+        last = len(self.head) - 1
+        for i, (wt, bias) in enumerate(self.head):
+            y = y @ wt
+            y += bias
+            if i < last:
+                np.tanh(y, out=y)
+        return y
+
     def _team(self, obs: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, ...]:
         """One team ``[N, F]``: the same arithmetic in fewer numpy calls (no einsum; the heads'
         weighted sums as one batched product)."""
@@ -112,17 +124,85 @@ class NumpyPolicy:
             z += self.bias
             parts.append(np.tanh(z, out=z))
         parts.append(h)
-        y = np.concatenate(parts, -1)
-        last = len(self.head) - 1
-        for i, (wt, b) in enumerate(self.head):
-            y = y @ wt
-            y += b
-            if i < last:
-                np.tanh(y, out=y)
+        y = self._head(np.concatenate(parts, -1))
         loc, raw = y[:, : self.a], y[:, self.a :]
         scale = np.logaddexp(np.float32(0), raw)
         scale += self.min_scale
         return np.tanh(loc), loc, scale
+
+    def prepare_rows(self) -> None:
+        """The weights of :meth:`act_rows`, split once: W_l and W_r apart (the targets' rows
+        need W_r, every robot W_l), the attention vector as a block-diagonal ``[hc, heads]``
+        matrix (one product scores both heads), the head's first layer as-is."""
+        if getattr(self, "_rows_ready", False):
+            return
+        if self.gnn:
+            hc = self.heads * self.c
+            self.w_l = np.ascontiguousarray(self.w_lr[:, :hc])
+            self.b_l = np.ascontiguousarray(self.b_lr[:hc])
+            self.w_r = np.ascontiguousarray(self.w_lr[:, hc:])
+            self.b_r = np.ascontiguousarray(self.b_lr[hc:])
+            att = np.asarray(self.att, np.float32).reshape(self.heads, self.c)
+            blk = np.zeros((hc, self.heads), np.float32)
+            for k in range(self.heads):
+                blk[k * self.c : (k + 1) * self.c, k] = att[k]
+            self.att_blk = blk
+        self._rows_ready = True
+
+    def act_rows(self, obs: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """The actions ``[B, A]`` of the first ``B = len(h)`` robots of one team ``obs``
+        ``[N, F]`` (float32; the other robots' h is 0): what :meth:`Bundle.step
+        <clare.runtime.Bundle.step>` returns. The same arithmetic as :meth:`run` restricted to
+        the rows asked for: every robot's encoder and W_l (its neighbours' messages), the
+        targets' W_r, attention and head only; ~half the products of the team's forward for
+        one robot in a team of 3 (docs/benchmarks.md, *third pass*)."""
+        blas = self._blas
+        if blas is None:
+            return self._act_rows(obs, h)
+        threads = self.threads
+        prev = blas(threads)
+        try:
+            return self._act_rows(obs, h)
+        finally:
+            if prev != threads:
+                blas(prev)
+
+    def _act_rows(self, obs: np.ndarray, h: np.ndarray) -> np.ndarray:
+        self.prepare_rows()
+        b = len(h)
+        x = obs
+        for wt, bias in self.encoder:
+            x = x @ wt
+            x += bias
+            np.tanh(x, out=x)
+        xb = x[:b]
+        parts = [xb]
+        if self.gnn:
+            n = len(obs)
+            heads, c = self.heads, self.c
+            hc = heads * c
+            xl = x @ self.w_l
+            xl += self.b_l  # [N, hc]
+            xr = xb @ self.w_r
+            xr += self.b_r  # [B, hc]
+            s = xr[:, None, :] + xl[None]  # [B, N, hc]
+            s = np.maximum(s, s * np.float32(0.2))  # LeakyReLU 0.2
+            logits = s @ self.att_blk  # [B, N, heads]
+            pos = obs[:, None, :2]
+            d = pos[:b] - pos.reshape(1, n, 2)
+            d *= d
+            far = np.sqrt(d.sum(-1, keepdims=True)) > self.radius  # [B, N, 1]
+            np.copyto(logits, _NEG_INF, where=far)
+            logits -= logits.max(1, keepdims=True)
+            np.exp(logits, out=logits)
+            logits /= logits.sum(1, keepdims=True)
+            # z[i, k, :] = sum_j alpha[i, j, k] xl[j, k, :]
+            z = np.matmul(logits.transpose(2, 0, 1), xl.reshape(n, heads, c).transpose(1, 0, 2))
+            z = z.transpose(1, 0, 2).reshape(b, hc)
+            z += self.bias
+            parts.append(np.tanh(z, out=z))
+        parts.append(h)
+        return np.tanh(self._head(np.concatenate(parts, -1))[:, : self.a])
 
     def run(self, obs: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, ...]:
         """(action, loc, scale); numpy's BLAS on ``threads`` threads within, as in the

@@ -75,7 +75,7 @@ class BundleSUL:
     def run_alone(self, word: np.ndarray, start: Start | None) -> list[int]:
         """The word through ``Bundle.reset``/``Bundle.step`` (one robot)."""
         init = None if start is None else self._sentence(start)
-        out = [self.bundle.reset(self.task_text, init=init)]
+        out = [self.bundle.reset(self.task_text, init=init, snap=False)]  # checked raw
         for v in word:
             out.append(self.bundle.step(np.asarray(v, dtype=bool)))
         return [int(self._combine(np.asarray([s.index]), np.asarray(

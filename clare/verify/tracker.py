@@ -5,6 +5,11 @@ task head names another task than the one checked, the output is ``<task NAME>``
 tracker that confuses tasks disagrees with the spec even where the state names coincide.
 A counterexample is confirmed through the tracker's high-level API (``reset``/``step``), a code
 path independent of the batched one the checkers use.
+
+``snap``: a sentence start is checked the way ``Tracker.reset(snap=True)`` runs it: the sentence
+is decoded, and the run goes on from the decoded state's canonical start; a sentence that decodes
+to another state (or task) fails at step 0. Without it the run goes on from the sentence's own
+hidden state (*raw*).
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ class TrackerSUL(TorchSUL):
     """``tracker`` (a ``clare.distill.Tracker``) on the task of ``automaton`` (by name)."""
 
     def __init__(self, tracker: Any, automaton: Automaton, task_text: str | None = None,
-                 chunk: int = 65536) -> None:
+                 chunk: int = 65536, snap: bool = False) -> None:
         if automaton.name not in tracker.tasks:
             raise VerificationError(
                 f"the tracker knows the tasks {list(tracker.tasks)}, not {automaton.name!r}"
@@ -31,7 +36,8 @@ class TrackerSUL(TorchSUL):
         self.tracker = tracker
         self.automaton = automaton
         self.task_text = task_text or automaton.task
-        bound = tracker.bind(self.task_text, automaton.name)
+        self.snap = snap
+        bound = tracker.bind(self.task_text, automaton.name, snap=snap)
         super().__init__(
             bound,
             tracker.events,
@@ -56,7 +62,12 @@ class TrackerSUL(TorchSUL):
         init = None
         if start is not None:
             init = start.sentence or self.descriptions[start.state]
-        _, _, h = self.tracker.reset(self.task_text, init, batch=1)
+        from clare.distill.tracker import StartRefused
+
+        try:
+            _, _, h = self.tracker.reset(self.task_text, init, batch=1, snap=self.snap)
+        except StartRefused:  # decodes to a state of no task it names: run it raw, as checked
+            _, _, h = self.tracker.reset(self.task_text, init, batch=1, snap=False)
         outputs = [self._decoded(h)]
         for v in word:
             _, _, h = self.tracker.step(np.asarray(v, dtype=bool)[None, :])

@@ -26,12 +26,15 @@ def verify_tracker(
     sentences_by_task: dict[str, dict[str, list[str]]] | None = None,
     model: str | None = None,
     progress: bool | None = None,
+    starts: str = "raw",
 ) -> tuple[certificate.Bundle, dict[str, ExtractedMachine]]:
     """Run the suite on each automaton of ``tracker``'s family (or only ``tasks``); returns the
     certificate bundle and the extracted machines by automaton name. ``sentences`` (state ->
     sentences, every automaton) or ``sentences_by_task`` (automaton name -> that) are the
     NL-initialisation starts of every check, with a result per sentence in the certificate.
     ``model``: the model's hash when the caller has it (else hashed from ``model_dir``).
+    ``starts``: ``"snap"`` or ``"raw"``, how a sentence start runs (:mod:`clare.distill.starts`;
+    recorded in each certificate).
     A progress bar (:mod:`clare.progress`) counts the checks."""
     from clare import progress as progress_mod
 
@@ -49,7 +52,7 @@ def verify_tracker(
     with progress_mod.bar(len(automata) * len(methods(config)), "verify", unit="check",
                           show=progress) as bar:
         for a in automata:
-            pair = Pair(a, TrackerSUL(tracker, a))
+            pair = Pair(a, TrackerSUL(tracker, a, snap=starts == "snap"))
             found: list[ExtractedMachine] = []
             given = sentences if sentences_by_task is None else sentences_by_task.get(a.name)
 
@@ -62,6 +65,7 @@ def verify_tracker(
                 extracted[a.name] = found[0]
             certs.append(certificate.make(
                 a, verdicts, model=model, encoder=encoder, task=a.task,
-                extra={"model_dir": None if model_dir is None else str(model_dir)},
+                extra={"model_dir": None if model_dir is None else str(model_dir),
+                       "starts": starts},
             ))
     return certificate.Bundle(tuple(certs)), extracted

@@ -315,6 +315,42 @@ def test_hopcroft_fast_engine_and_moore_give_one_partition(t, mode):
     assert _same_partition(plain, _moore_classes(t))
 
 
+def test_hopcroft_partition_is_an_int64_array_numbered_by_smallest_member():
+    t = Table(np.array([[1], [2], [2], [0]]), 0, np.array([0, 1, 1, 0]))
+    block = hopcroft.partition(t)
+    assert block.dtype == np.int64 and block.shape == (4,)
+    assert block.tolist() == [0, 1, 1, 2]  # 1 and 2 both output 1 then stay in {1, 2}
+
+
+@pytest.mark.parametrize("family", ["lock", "torus"])
+@pytest.mark.parametrize("k", [1, 2])
+def test_hopcroft_queues_the_smaller_half_so_its_work_is_within_k_n_log_n(family, k,
+                                                                          monkeypatch):
+    """Hopcroft's "process the smaller half" rule is what bounds the work by O(k n log n); any
+    half gives the same partition, so only the work can show it. The work is counted as the
+    states filed into sets (hopcroft.py builds every set with ``set()``: its initial blocks, n
+    adds, and the predecessors of each splitter it processes). Measured (n = 1024): at most 0.3
+    k n log2 n; queueing always the states that enter the splitter costs 3.2 on the torus,
+    always the others 26-38 on the lock."""
+    import math
+
+    class CountingSet(set):
+        adds = 0
+
+        def add(self, x):
+            CountingSet.adds += 1
+            super().add(x)
+
+    make, _ = _benchmark_make()
+    n = 1024
+    t = make(family, n, k, 0)
+    monkeypatch.setattr(hopcroft, "set", CountingSet, raising=False)
+    block = hopcroft.partition(t)
+    monkeypatch.undo()
+    assert block.tolist() == hopcroft.partition(t).tolist()
+    assert n < CountingSet.adds <= k * n * math.log2(n)
+
+
 def _benchmark_make():
     """``make`` of benchmarks/automata.py (the benchmark's generators), loaded from its file."""
     import importlib.util
@@ -544,3 +580,39 @@ def test_a_landmark_pass_remembers_each_states_distance_to_the_landmarks():
     assert marks.used == {0} and marks.depth == int(d0.max()) == 30
     assert marks.far.tolist() == d0.tolist()
     assert _same_partition(labels, d0)  # the partition {0} | rest, split by distance
+
+
+def _with_lost_and_twin_states():
+    """start -x-> one <-x-> two (one and two alike), and "lost" (unreachable, index 1) -> two;
+    the last block's smallest reachable member (one, 2) comes after the unreachable state."""
+    from clare.automata import guards as g
+    from clare.automata.automaton import Automaton, Edge, State
+
+    x, not_x = g.Has("x"), g.NotHas("x")
+    states = (State("start", "Begin."), State("lost", "Never reached.", accepting=True),
+              State("one", "Pressed.", accepting=True), State("two", "Pressed.", accepting=True))
+    edges = ((Edge(x, 2), Edge(not_x, 0)), (Edge(g.TRUE, 3),),
+             (Edge(x, 3), Edge(not_x, 2)), (Edge(x, 2), Edge(not_x, 3)))
+    return Automaton(events=("x",), states=states, initial=0, edges=edges,
+                     task="Press it.", task_paraphrases=("Hit it.",), name="twins")
+
+
+def test_minimize_keeps_each_blocks_smallest_reachable_state_and_the_tasks_texts():
+    a = _with_lost_and_twin_states()
+    m = minimize(a)
+    assert [s.name for s in m.states] == ["start", "one"]
+    assert [sorted(e.target for e in es) for es in m.edges] == [[0, 1], [1]]
+    assert (m.name, m.task, m.task_paraphrases) == ("twins", "Press it.", ("Hit it.",))
+    assert m.events == a.events and m.initial == 0
+
+
+def test_minimize_observes_labels_by_default():
+    a = _with_lost_and_twin_states()
+    # under acceptance alone "start" (not accepting) still differs from one; make the labels
+    # matter: give "one" and "two" different descriptions, so only acceptance merges them
+    from dataclasses import replace
+
+    b = replace(a, states=a.states[:3] + (replace(a.states[3], description="Pressed again."),))
+    assert minimize(b).num_states == 3
+    assert minimize(b) == minimize(b, "labels")
+    assert minimize(b, "acceptance").num_states == 2

@@ -117,7 +117,7 @@ def test_batched_low_level_api_matches_one_robot_at_a_time(tracker, ctf):
     expected = tracker.net.step(h, torch.as_tensor(words[0]).float(), ctx)
     torch.testing.assert_close(h_chunked, expected, rtol=1e-5, atol=1e-6)
     for k in range(6):
-        tracker.reset(tasks[k], inits[k])
+        tracker.reset(tasks[k], inits[k], snap=False)  # the raw start of the low-level API
         for t in range(4):
             state, probs, h1 = tracker.step(words[t, k][None])
         assert int(batched.state[k]) == int(state[0])
@@ -240,7 +240,7 @@ def test_distill_command_trains_the_thesis_start_step_with_no_start_cell(tmp_pat
 
 
 def test_reset_reports_the_decoded_task_and_start_state_with_probabilities(tracker):
-    tracker.reset(RETURN, "Carry the flag back home.", batch=2)
+    tracker.reset(RETURN, "Carry the flag back home.", batch=2, snap=False)
     assert len(tracker.decisions) == 2
     d = tracker.decisions[0]
     assert (d.task, d.state) == ("flag_return", "navigate_home")
@@ -276,8 +276,11 @@ def test_snap_starts_from_the_verified_canonical_hidden_state(tracker):
     bound = tracker.bind("Find the flag and bring it back to base.")
     desc = tracker.description("flag_return", "navigate_home")
     assert torch.equal(h_home, bound.initial_hidden(1, desc))
-    raw = tracker.reset(RETURN, "Carry the flag back home.")[2]
+    raw = tracker.reset(RETURN, "Carry the flag back home.", snap=False)[2]
     assert not torch.equal(raw[0], h[0])  # the sentence's own start differs from the snap
+    # snapping is the default (clare.distill.starts.START_MODE): what clare verify checks
+    default = tracker.reset(RETURN, "Carry the flag back home.")[2]
+    assert torch.equal(default[0], h[0]) and tracker.decisions[0].snapped
 
 
 def test_rollout_command_refuses_below_the_threshold_and_snaps(model_dir, capsys):

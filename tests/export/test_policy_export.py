@@ -15,15 +15,6 @@ from clare.cli import main
 from clare.export import ExportError, export
 from clare.runtime import Bundle
 
-NO_TORCH = """
-import importlib.abc, sys
-class Block(importlib.abc.MetaPathFinder):
-    def find_spec(self, name, path=None, target=None):
-        if name.split(".")[0] in ("torch", "sentence_transformers", "onnx", "transformers"):
-            raise ImportError("blocked: " + name)
-sys.meta_path.insert(0, Block())
-"""
-
 
 def _policy_dir(tmp_path, tiny_model, h_dim=32, gnn=True, seed=0):
     from clare.distill.tracker import Tracker
@@ -95,9 +86,32 @@ def test_one_robot_step_with_the_team_observations(policy_bundle):
     assert b.step({"found_flag"}).action is None  # no observations, no action
 
 
-def test_policy_runs_in_a_process_without_torch(policy_bundle):
+def test_rows_only_actions_equal_the_whole_team_forward(policy_bundle):
+    """NumpyPolicy.act_rows (what Bundle.step runs: the first B robots' actions only) equals
+    the first B rows of the whole team's forward, for every team size and B, neighbours in
+    and out of the radius; and Bundle.step returns exactly it."""
+    out, actor = policy_bundle
+    b = Bundle.load(out, engine="numpy")
+    pol = b.policy
+    rng = np.random.default_rng(7)
+    for n in (1, 2, 3, 6):
+        for rows in range(1, n + 1):
+            obs = _team(rng, n, actor.cfg)
+            h = np.zeros((n, actor.cfg.h_dim), np.float32)
+            h[:rows] = rng.standard_normal((rows, actor.cfg.h_dim))
+            got = pol.act_rows(obs, h[:rows].copy())
+            assert got.shape == (rows, 3)
+            np.testing.assert_allclose(got, pol.run(obs, h)[0][:rows], atol=1e-6)
+    b.reset(task="flag_return", batch=2)
+    obs = _team(rng, 4, actor.cfg)
+    action = b.step(np.zeros((2, len(b.events)), bool), obs=obs).action
+    np.testing.assert_array_equal(action, pol.act_rows(obs, b.hidden))
+    np.testing.assert_allclose(action, b.act(obs)[:2], atol=1e-6)
+
+
+def test_policy_runs_in_a_process_without_torch(policy_bundle, no_torch):
     out, _ = policy_bundle
-    code = NO_TORCH + f"""
+    code = no_torch + f"""
 import json, numpy as np
 from clare.runtime import Bundle
 res = {{}}

@@ -122,8 +122,11 @@ def test_env_steps_segments_with_h_and_rewards(tracker, tasks):
 
 
 def test_env_pays_the_bonus_when_the_segment_sub_task_is_done(tracker, tasks):
-    """A robot put on its task's flag in a flag-finding segment: the automaton moves forward,
-    the segment terminates as a success and that step pays more than an idle step."""
+    """The team put by its task's flag in a flag-finding segment: every robot's automaton
+    moves forward, the segment terminates as a success and that step pays more than an idle
+    step."""
+    from clare.policy.rewards import all_costs
+
     env = SubtaskEnv(ENV, tasks, tracker, seed=3)
     env.reset()
     w = env.worlds[0]  # the red task's worlds
@@ -135,18 +138,68 @@ def test_env_pays_the_bonus_when_the_segment_sub_task_is_done(tracker, tasks):
         w.t[:] = 0
 
     fresh_red_segments()
-    w.cost = w.sc.subtask_cost("red")
+    w.costs = all_costs(w.sc, w.names)
     idle = env.step(torch.zeros(env.n_worlds, 3, 3))
     fresh_red_segments()
-    robot = w.sc.robots[0]
-    robot.set_pos(w.sc.flags.pos[:, 0].clone(), batch_index=None)
+    for i, robot in enumerate(w.sc.robots):
+        robot.set_pos(w.sc.flags.pos[:, 0] + 0.1 * (i - 1), batch_index=None)
     w.sc._compute_events()
-    w.cost = w.sc.subtask_cost("red")
+    w.costs = all_costs(w.sc, w.names)
     done = env.step(torch.zeros(env.n_worlds, 3, 3))
     b = ENV.n_envs
     assert not idle["terminated"][:b].any()
     assert done["terminated"][:b].all() and done["success"][:b].all()
     assert (done["reward"][:b].mean(-1) > idle["reward"][:b].mean(-1) + 1.0).all()
+
+
+def test_segment_goes_on_until_every_robot_has_left_its_sub_task(tracker, tasks):
+    """Per-robot automata move on at different steps (a team event reaches only the robot's
+    connected component). The first version ended the segment at the first robot's step, so
+    the team was never trained past it: a flag_return carrier was never trained to bring the
+    flag once a team-mate stepped on the base. Now the segment ends when every robot has left
+    the segment's state; meanwhile each robot is paid on its own sub-task."""
+    env = SubtaskEnv(ENV, tasks, tracker, seed=3)
+    env.reset()
+    w = env.worlds[0]  # the red task: red -> switch on found_red
+    b = ENV.n_envs
+    w.env.reset(return_observations=False)
+    w.which[:] = 0
+    w.q[:] = 0
+    w.t[:] = 0
+    flag = w.sc.flags.pos[:, 0].clone()
+    far = torch.tensor([[-0.75, -0.05], [-0.75, 0.1]])  # > 0.5 from every corner's flag
+    w.sc.robots[0].set_pos(flag, batch_index=None)
+    for i in (1, 2):
+        w.sc.robots[i].set_pos(far[i - 1].expand(b, 2), batch_index=None)
+    w.sc._compute_events()
+    from clare.policy.rewards import all_costs
+
+    w.costs = all_costs(w.sc, w.names)
+    first = env.step(torch.zeros(env.n_worlds, 3, 3))
+    assert w.q[:, 0].eq(1).all() and w.q[:, 1:].eq(0).all()  # only robot 0 moved on
+    assert not first["terminated"][:b].any() and not first["success"][:b].any()
+    for i in (1, 2):
+        w.sc.robots[i].set_pos(flag + 0.05 * i, batch_index=None)
+    w.sc._compute_events()
+    second = env.step(torch.zeros(env.n_worlds, 3, 3))
+    assert second["terminated"][:b].all() and second["success"][:b].all()
+
+
+def test_train_policy_defaults_take_enough_gradient_steps():
+    """The first defaults (minibatch 2,048 of 8,192 frames, 10 epochs) took 4.9 Adam steps per
+    1,000 frames: 720 in a 147k-frame run, and nothing but finding a flag was learned. A
+    single go-to-the-goal sub-task needs about 100k frames at 78 steps per 1,000 frames
+    (docs/benchmarks.md, third round)."""
+    import argparse
+
+    from clare.commands import train_policy
+
+    p = argparse.ArgumentParser()
+    train_policy.add_arguments(p)
+    a = p.parse_args(["four_flags", "--task", "t", "--tracker", "m", "-o", "o"])
+    frames = a.envs * 4 * a.steps  # four tasks
+    steps = a.epochs * (frames // a.minibatch)
+    assert steps / frames * 1000 >= 30
 
 
 def test_tiny_ppo_lowers_the_loss(tracker, tasks):

@@ -114,3 +114,36 @@ def test_sparse_reward_pays_only_success():
     r = subtask_reward(cfg, dist, torch.tensor([[2, 2, 2]]), torch.tensor([[2, 2, 2]]),
                        success=torch.tensor([True]), **args)
     assert (r.reward > 0).all()
+
+
+def test_flag_return_idle_at_base_trains_the_release_on_the_base():
+    """``idle_at_base`` is entered when a robot steps onto the base, often the carrier still
+    holding the flag: some prepared worlds must start so, and letting go there must pay more
+    than holding on (the first version always started with the flag home, so the release on
+    the base was never trained, and a cost blind to the flag paid nothing for it)."""
+    a = task("flag_return")
+    env = make_scenario_env("flag_return", n_envs=64, robots=3, seed=0,
+                            options={"drop_prob": 0.0})
+    sc = env.scenario
+    sc.configure_task(a)
+    env.reset()
+    sc.prepare_subtask("idle_at_base", torch.ones(64, dtype=torch.bool))
+    carried = sc.flags.carrier[:, 0] >= 0
+    assert 0 < int(carried.sum()) < 64 and not bool(sc.flags.placed[carried, 0].any())
+    carrier = sc.flags.carrier[carried, 0]
+    assert bool(sc.on_base()[carried].gather(1, carrier[:, None]).all())
+    before = sc.subtask_cost("idle_at_base")
+    state = [(r.state.pos.clone(), r.state.vel.clone()) for r in sc.robots]
+
+    def step(grip: float) -> torch.Tensor:
+        for r, (p, v) in zip(sc.robots, state, strict=True):
+            r.set_pos(p, batch_index=None)
+            r.set_vel(v, batch_index=None)
+        sc.flags.carrier[:, 0] = torch.where(carried, sc.flags.carrier[:, 0], -1)
+        sc.flags.placed[:, 0] = ~carried
+        env.step([torch.tensor([[0.0, 0.0, grip]]).expand(64, 3) for _ in sc.robots])
+        return (before - sc.subtask_cost("idle_at_base"))[carried].sum(-1)
+
+    hold, release = step(1.0), step(-1.0)
+    assert bool(sc.flags.placed[carried, 0].all())
+    assert (release > hold + 0.4).all()

@@ -15,19 +15,10 @@ from clare.runtime import Bundle, BundleError
 
 ROOT = Path(__file__).resolve().parents[2]
 
-#: import torch, sentence_transformers or onnx (the protobuf package) and fail
-NO_TORCH = """
-import importlib.abc, sys
-class Block(importlib.abc.MetaPathFinder):
-    def find_spec(self, name, path=None, target=None):
-        if name.split(".")[0] in ("torch", "sentence_transformers", "onnx", "transformers"):
-            raise ImportError("blocked: " + name)
-sys.meta_path.insert(0, Block())
-"""
 
 
-def test_runtime_runs_in_a_process_where_torch_cannot_be_imported(tiny_bundle):
-    code = NO_TORCH + f"""
+def test_runtime_runs_in_a_process_where_torch_cannot_be_imported(tiny_bundle, no_torch):
+    code = no_torch + f"""
 import json
 from clare.runtime import Bundle
 out = {{}}
@@ -49,9 +40,9 @@ print(json.dumps(out))
                                           for s in out["numpy"])
 
 
-def test_the_blocker_does_block_torch():
+def test_the_blocker_does_block_torch(no_torch):
     """The no-torch test above means something only if its blocker really stops torch."""
-    proc = subprocess.run([sys.executable, "-c", NO_TORCH + "import torch"],
+    proc = subprocess.run([sys.executable, "-c", no_torch + "import torch"],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode != 0 and "blocked: torch" in proc.stderr
 
@@ -177,12 +168,17 @@ def test_blas_threads_sets_and_restores_the_thread_local_count():
     assert fn(before) == before
 
 
-def test_one_robot_hot_path_equals_the_onnx_graphs_whatever_the_event_input(tiny_bundle):
+@pytest.mark.parametrize("threads", [1, 2])
+def test_one_robot_hot_path_equals_the_onnx_graphs_whatever_the_event_input(tiny_bundle,
+                                                                            threads):
     """Bundle.step's numpy fast path for one robot (a table row per event vector, buffers
     reused) decodes what onnxruntime decodes from the graphs, for bool arrays, 0/1 float
-    arrays, sets of names and lists; and the h it returned stays valid through the next step."""
+    arrays, sets of names and lists; and the h it returned stays valid through the next step.
+    Both weight layouts: ``x W^T`` (one BLAS thread) and ``W x`` (two)."""
     rng = np.random.default_rng(3)
-    fast = Bundle.load(tiny_bundle, engine="numpy")
+    fast = Bundle.load(tiny_bundle, engine="numpy", threads=threads)
+    left, right = fast.engine._one.p_cat[0]
+    assert (left.ndim == 1) == (threads == 1)  # the layout the thread count picks
     ref = Bundle.load(tiny_bundle, engine="onnx")
     word = rng.random((40, len(fast.events))) < 0.4
     for init in (None, "defend_tight"):
@@ -206,3 +202,34 @@ def test_one_robot_hot_path_equals_the_onnx_graphs_whatever_the_event_input(tiny
             prev = (fast.hidden, fast.hidden.copy())
         with pytest.raises(ValueError):
             fast.hidden[0, 0] = 1.0  # read-only
+
+
+def test_snapped_reset_runs_the_canonical_start_the_tracker_runs(tiny_model, tiny_bundle):
+    """Bundle.reset snaps as Tracker.reset does (by default), and runs raw with snap=False:
+    the same hidden state and decoded state either way, and a refusal where the tracker
+    refuses."""
+    from clare.distill.encoders import get_encoder
+    from clare.distill.tracker import StartRefused, Tracker
+
+    tracker = Tracker.load(tiny_model)
+    b = Bundle.load(tiny_bundle, encoder=get_encoder(tracker.meta["encoder"]["id"]))
+    moved = 0
+    for a in tracker.automata():
+        for text in ("Carry the flag back home.", "Wait at the base.", "Search for the flag.",
+                     "Close in around the flag.", "Hold position at home."):
+            for snap in (None, False):
+                try:
+                    state, _, h = tracker.reset(a.task, text, snap=snap)
+                except StartRefused:
+                    with pytest.raises(BundleError, match="cannot snap"):
+                        b.reset(a.task, init=text, snap=snap)
+                    continue
+                out = b.reset(a.task, init=text, snap=snap)
+                np.testing.assert_allclose(b.hidden, h.numpy(), atol=1e-5)
+                assert out.state == tracker.states[int(state[0])]
+            raw = tracker.reset(a.task, text, snap=False)[2]
+            try:
+                moved += not np.allclose(tracker.reset(a.task, text)[2].numpy(), raw.numpy())
+            except StartRefused:
+                pass
+    assert moved >= 3  # snapping moved real starts

@@ -183,3 +183,52 @@ def test_verify_command_checks_on_one_thread_and_restores_the_pool(tiny_model, m
     capsys.readouterr()
     assert main(["verify", str(tiny_model), *quick, "--threads", "0"]) == 2
     assert "--threads must be >= 1" in capsys.readouterr().err
+
+
+def test_snapped_sentence_starts_go_on_from_the_decoded_states_canonical_start(tiny_model):
+    """--starts snap checks what Tracker.reset runs by default: a sentence decoded to a state of
+    the task goes on from that state's canonical hidden state (bit for bit), one decoded
+    elsewhere from its own; the confirming path (reset/step) agrees with the batched one."""
+    import torch
+
+    from clare.distill.tracker import Tracker
+    from clare.verify.tracker import TrackerSUL
+    from clare.verify.walks import WalkSampler
+
+    tracker = Tracker.load(tiny_model)
+    a = tracker.automata()[0]
+    raw, snap = TrackerSUL(tracker, a, snap=False), TrackerSUL(tracker, a, snap=True)
+    names = {s.name for s in a.states}
+    sentences = ["Carry the flag back home.", "Return to base with the flag.", "Wait at home.",
+                 "Search the area for the flag.", "Guard the flag closely."]
+    snapped = 0
+    for text in sentences:
+        start = Start("navigate_home", text)
+        h_raw, h_snap = raw.initial(2, start), snap.initial(2, start)
+        d = tracker.decide(h_raw[:1])[0]
+        if d.task == a.name and d.state in names:
+            assert torch.equal(h_snap, tracker.canonical(a.name, d.state)[1].expand(2, -1))
+            snapped += int(not torch.equal(h_snap, h_raw))
+        else:
+            assert torch.equal(h_snap, h_raw)
+    assert snapped >= 2  # the snap moved real starts, not only fixed points
+    pair = Pair(a, snap)
+    words, _ = WalkSampler(pair).sample(4, 6, np.random.default_rng(1), a.initial, min_length=6)
+    start = Start("navigate_home", sentences[0])
+    _, _, got = pair.run(words, start)
+    for b in range(4):
+        assert snap.run_alone(words[b], start) == got[b].tolist()
+
+
+def test_the_certificate_records_how_sentence_starts_ran(tiny_model):
+    from clare.distill.tracker import Tracker
+    from clare.verify.settings import SuiteConfig
+    from clare.verify.verify_model import verify_tracker
+
+    tracker = Tracker.load(tiny_model)
+    quick = SuiteConfig(depth=2, epsilon=None, robustness_steps=None)
+    sentences = {"navigate_home": ["Carry the flag back home."]}
+    for mode in ("snap", "raw"):
+        bundle, _ = verify_tracker(tracker, tiny_model, quick, sentences,
+                                   tasks=[tracker.tasks[0]], starts=mode, progress=False)
+        assert [c.extra["starts"] for c in bundle.certificates] == [mode]

@@ -147,6 +147,9 @@ def test_cover_gives_prime_implicants_covering_exactly_the_on_set():
     assert sorted(cover) == [(0b001, 0b001), (0b110, 0b110)]
     assert extract._cover([0b101], 3) == [(0b111, 0b101)]
     assert sorted(extract._cover(list(range(8)), 3)) == [(0, 0)]
+    # x1 x2 or (not x2, not x1, x0): 001 alone is prime though 111 = 110 ^ 001 merges
+    assert sorted(extract._cover([0b111, 0b110, 0b001], 3)) == [(0b110, 0b110),
+                                                                (0b111, 0b001)]
 
 
 
@@ -209,3 +212,51 @@ def test_extraction_seconds_are_a_float_of_milliseconds(flag_return_automaton):
     a = flag_return_automaton
     secs = extract.check(Pair(a, DFASUL(a)), conformance_words=0).counts["seconds"]
     assert isinstance(secs, float) and round(secs, 3) == secs
+
+
+# -- the oracle's refutation count and the names of split states (mutation survivors) ----------
+
+
+def _moore(pair: Pair, outputs: list[str], delta: list[list[int]]):
+    """An AALpy Moore machine over ``pair``'s classes: state i outputs ``outputs[i]``."""
+    from aalpy.automata import MooreMachine, MooreState
+
+    states = [MooreState(f"s{i}", out) for i, out in enumerate(outputs)]
+    for s, row in zip(states, delta, strict=True):
+        for c, t in enumerate(row):
+            s.transitions[c] = states[t]
+    return MooreMachine(states[0], states)
+
+
+def test_each_hypothesis_the_system_refutes_is_counted_and_its_word_goes_back_to_lstar(
+        flag_return_automaton):
+    """The system is the spec; a one-state hypothesis is wrong, the product search finds the
+    word, the system agrees with the spec on it: refuted (not a counterexample), every time."""
+    a = flag_return_automaton
+    pair = Pair(a, DFASUL(a))
+    system_sul, spec_oracle = extract._aalpy_classes()
+    alphabet = list(range(pair.num_classes))
+    oracle = spec_oracle(alphabet, system_sul(pair, None), pair, None, 1, 0, 0)
+    hypothesis = _moore(pair, [a.states[a.initial].name], [[0] * pair.num_classes])
+    word = extract.product_difference(hypothesis, pair, None)
+    assert word is not None
+    assert oracle.find_cex(hypothesis) == tuple(word)
+    assert (oracle.refuted, oracle.rounds, oracle.real) == (1, 1, None)
+    assert oracle.find_cex(hypothesis) == tuple(word)
+    assert (oracle.refuted, oracle.rounds, oracle.real) == (2, 2, None)
+
+
+def test_extracted_states_that_decode_the_same_state_are_numbered_from_0(flag_return_automaton):
+    a = flag_return_automaton
+    pair = Pair(a, DFASUL(a))
+    first, second = a.states[0].name, a.states[1].name
+    k = pair.num_classes
+    hypothesis = _moore(pair, [first, second, second, first, second],
+                        [[1] * k, [2] * k, [3] * k, [4] * k, [0] * k])
+    automaton, outputs = extract.to_automaton(hypothesis, pair, "x")
+    assert outputs == (first, second, second, first, second)
+    assert [s.name for s in automaton.states] == [
+        f"{first}_0", f"{second}_0", f"{second}_1", f"{first}_1", f"{second}_2"]
+    assert [s.description for s in automaton.states] == [
+        a.states[0].description, a.states[1].description, a.states[1].description,
+        a.states[0].description, a.states[1].description]

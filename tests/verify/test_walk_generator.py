@@ -12,7 +12,14 @@ import numpy as np
 import pytest
 from hypothesis import Phase, given, settings
 
-from clare.automata.walks import TransitionTables, least_used, least_used_step, rng_choosers
+from clare.automata.walks import (
+    LeastUsedWalks,
+    TransitionTables,
+    least_used,
+    least_used_step,
+    minterm_bits,
+    rng_choosers,
+)
 from clare.distill.walks import WalkConfig, random_walks
 from clare.dsl import check_text
 from clare.verify import strategies as cst
@@ -152,3 +159,148 @@ def test_vectorised_walks_take_a_least_used_transition_of_the_state_they_are_in(
             used[q, t] += 1
     assert {int(q) for w, n in zip(words, lengths, strict=True)
             for q in a.run(list(w[:n, local]))} == set(range(a.num_states))
+
+
+# -- the parts of P that the digests above do not reach (mutation survivors, issue 17) ---------
+
+
+CYCLE = """TASK = "Go round the ring until told to leave."
+EVENTS = ["x", "y"]
+STATES = {"s0": "Ring 0.", "s1": "Ring 1.", "s2": "Ring 2.", "s3": "Ring 3.", "s4": "Ring 4.",
+          "out": "Left the ring."}
+INITIAL = "s0"
+ACCEPTING = ["out"]
+DELTA = {
+    "s0": advance_if(has(x), "s1", "s0"),
+    "s1": advance_if(has(x), "s2", "s1"),
+    "s2": advance_if(has(x), "s3", "s2"),
+    "s3": advance_if(has(x), "s4", "s3"),
+    "s4": advance_case((has(y), "out"), (has(x), "s0"), default="s4"),
+    "out": "out",
+}
+"""
+
+IDLE = """TASK = "Wait."
+EVENTS = ["ping"]
+STATES = {"idle": "Wait here."}
+INITIAL = "idle"
+ACCEPTING = ["idle"]
+DELTA = {"idle": "idle"}
+"""
+
+
+def test_exits_are_the_transitions_leaving_a_strongly_connected_component():
+    """A five-state ring (two squarings of the one-step reachability to close it) left by one
+    transition: that one alone starts as used once."""
+    a = check_text(CYCLE).automaton
+    tb = TransitionTables(a)
+    names = [s.name for s in a.states]
+    exits = {(names[q], names[t]) for q, t in zip(*np.nonzero(tb.exits), strict=True)}
+    assert exits == {("s4", "out")}
+    assert tb.exits.dtype == np.float64 and set(np.unique(tb.exits).tolist()) == {0.0, 1.0}
+
+
+@pytest.mark.parametrize("name", ["flag_return", "three_switches", "hit_the_switch",
+                                  "four_flags_blue"])
+def test_successors_are_the_targets_of_at_least_one_class(name):
+    a = _load(name)
+    tb = TransitionTables(a)
+    table = np.asarray(a.table)
+    for q in range(a.num_states):
+        assert np.flatnonzero(tb.successor[q]).tolist() == sorted(set(table[q].tolist()))
+        assert tb.num_minterms.tolist() == [len(m) for m in tb.minterms]
+
+
+def test_minterm_bits_are_the_read_events_values_as_bools_in_read_order():
+    bits = minterm_bits(np.array([5, 2]), 3)
+    assert bits.dtype == bool
+    assert bits.tolist() == [[True, False, True], [False, True, False]]
+
+
+def test_described_distribution_names_every_setting_and_the_default_noise():
+    a = _load("flag_return")
+    s = LeastUsedWalks(a, a.events + ("other",))
+    assert s.noise == 0.5
+    head = "coverage-biased walks (least-used transition first), "
+    tail = ", class and minterm uniform"
+    noise = ", unread events true with probability 0.5"
+    assert s.describe(40) == head + "length uniform on 1..40" + tail + noise
+    assert s.describe(40, run_mean=1.0) == s.describe(40)
+    assert s.describe(300, 2, 48, 8.0) == (
+        head + "length geometric with mean 48 (at least 2, cut at 300)" + tail
+        + ", read events repeated in runs of geometric length, mean 8" + noise)
+    assert s.describe(40, run_mean=1.5) == (
+        head + "length uniform on 1..40" + tail
+        + ", read events repeated in runs of geometric length, mean 1.5" + noise)
+
+
+def test_uniform_words_are_max_length_wide_and_geometric_ones_as_wide_as_the_longest():
+    a = _load("flag_return")
+    s = LeastUsedWalks(a, a.events)
+    words, lengths = s.sample(2, 40, np.random.default_rng(0), a.initial)
+    assert words.shape == (2, 40, len(a.events)) and lengths.max() < 40
+    words, lengths = s.sample(5, 400, np.random.default_rng(0), a.initial, mean_length=6)
+    assert words.shape == (5, int(lengths.max()), len(a.events)) and lengths.max() < 400
+    words, lengths = s.sample(0, 400, np.random.default_rng(0), a.initial, mean_length=6)
+    assert words.shape == (0, 0, len(a.events)) and lengths.shape == (0,)
+
+
+def test_lengths_start_at_one_by_default_and_are_the_minimum_when_the_mean_is():
+    rng = np.random.default_rng(0)
+    assert set(LeastUsedWalks.lengths(500, 3, rng).tolist()) == {1, 2, 3}
+    assert set(LeastUsedWalks.lengths(500, 100, rng, min_length=3, mean_length=3).tolist()) == {3}
+    assert LeastUsedWalks.lengths(500, 100, rng, min_length=3, mean_length=4).max() > 4
+
+
+def test_words_of_automata_reading_every_event_or_none():
+    """No unread event (hit_the_switch reads its one event) or no read one (a task that waits):
+    the words still follow the spec, and the unread event is noise."""
+    a = _load("hit_the_switch")
+    words, lengths = LeastUsedWalks(a, a.events).sample(50, 8, np.random.default_rng(0),
+                                                        a.initial)
+    # step 0 stays (the exit counts as used once), step 1 presses or not, as a tie
+    assert words.shape == (50, 8, 1) and not words[:, 0].any()
+    assert words[:, 1].any() and not words[:, 1].all()
+    idle = check_text(IDLE).automaton
+    assert idle.alphabet.read == ()
+    words, lengths = LeastUsedWalks(idle, idle.events).sample(400, 8, np.random.default_rng(0),
+                                                              idle.initial)
+    assert 0.4 < words.sum() / lengths.sum() < 0.6
+    assert not words[np.arange(8)[None, :] >= lengths[:, None]].any()
+
+
+def _repeats(words: np.ndarray, lengths: np.ndarray, cols: np.ndarray) -> float:
+    """The fraction of steps after the first whose read events equal the step before's."""
+    same = (words[:, 1:, cols] == words[:, :-1, cols]).all(axis=2)
+    inside = np.arange(1, words.shape[1])[None, :] < lengths[:, None]
+    return float(same[inside].mean())
+
+
+def test_runs_repeat_the_read_events_already_at_a_run_mean_of_one_and_a_half():
+    a = _load("three_switches")
+    s = LeastUsedWalks(a, a.events)
+    plain = _repeats(*s.sample(500, 30, np.random.default_rng(0), a.initial), s.read_cols)
+    runs = _repeats(*s.sample(500, 30, np.random.default_rng(0), a.initial, run_mean=1.5),
+                    s.read_cols)
+    # a run of geometric length, mean 1.5, repeats a third of the steps on top of chance
+    assert runs > plain + 0.2
+
+
+@pytest.mark.parametrize("run_mean", [1.0, 2.0])
+def test_mixed_words_are_the_plain_words_then_the_words_in_runs(run_mean):
+    a = _load("flag_return")
+    s = LeastUsedWalks(a, a.events)
+    words, lengths = s.sample_mixed(10, np.random.default_rng(5), a.initial, 6.0, 50, 0.3,
+                                    run_mean)
+    rng = np.random.default_rng(5)
+    k = 3 if run_mean > 1 else 0
+    parts = [s.sample(10 - k, 50, rng, a.initial, mean_length=6.0)]
+    if k:
+        parts.append(s.sample(k, 50, rng, a.initial, mean_length=6.0, run_mean=run_mean))
+    assert lengths.tolist() == [n for _, ln in parts for n in ln.tolist()]
+    assert words.shape == (10, int(lengths.max()), len(a.events))
+    row = 0
+    for w, _ in parts:
+        assert (words[row : row + len(w), : w.shape[1]] == w).all()
+        assert not words[row : row + len(w), w.shape[1]:].any()
+        row += len(w)

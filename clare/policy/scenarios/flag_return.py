@@ -29,31 +29,53 @@ class Scenario(CaptureTheFlag):
     def subtask_names(self) -> tuple[str, ...]:
         return ("explore", "navigate_home", "idle_at_base")
 
+    #: ``idle_at_base``: cost of the flag not being home yet (the release on the base is a step
+    #: still to do: paid when the carrier lets go there, charged if it lets go elsewhere)
+    RELEASE_COST = 0.25
+    #: ``idle_at_base``: a robot this close to the base's centre is on it (cost 0): the base is
+    #: a disc (``on_base`` within ``base_r``), not a point all robots should crowd into
+    BASE_SLACK = 0.1
+
     def subtask_cost(self, state: str) -> torch.Tensor:
         """``explore``: distance to the flag; ``navigate_home``: the flag's distance to base
-        plus half the robot's distance to the flag; ``idle_at_base``: distance to base."""
+        plus half the robot's distance to the flag; ``idle_at_base``: the robot's distance to
+        the base's inner disc (radius ``BASE_SLACK``) plus, while the flag is not home, the
+        flag's distance to base and ``RELEASE_COST``."""
         pos = self.robot_pos()
         flag = self.flags.pos[:, 0]
         to_base = torch.linalg.vector_norm(pos - self.base_pos[:, None], dim=-1)
+        home = torch.linalg.vector_norm(flag - self.base_pos, dim=-1)
         if state == "explore":
             return torch.linalg.vector_norm(pos - flag[:, None], dim=-1)
         if state == "navigate_home":
-            home = torch.linalg.vector_norm(flag - self.base_pos, dim=-1)
             return home[:, None] + 0.5 * torch.linalg.vector_norm(pos - flag[:, None], dim=-1)
         if state == "idle_at_base":
-            return to_base
+            away = (~self.flags.placed[:, 0]).float() * (home + self.RELEASE_COST)
+            return (to_base - self.BASE_SLACK).clamp(min=0.0) + away[:, None]
         return super().subtask_cost(state)
 
     def prepare_subtask(self, state: str, mask: torch.Tensor) -> None:
         """``navigate_home``: a robot by the flag (carrying it in half the environments), the
-        team around it; ``idle_at_base``: the flag home, the team on the base's rim."""
+        team around it; ``idle_at_base``: the world when a robot has just stepped onto the
+        base: the team on the base's rim, and in half the environments one robot just inside
+        it still carrying the flag (it must let go there), in the other half the flag home."""
         if state == "navigate_home":
             self._flag_near(mask, 0.5)
         elif state == "idle_at_base":
-            self.flags.placed[:, 0] = self.flags.placed[:, 0] | mask
-            self.flags.pos[:, 0] = torch.where(mask[:, None], self.base_pos, self.flags.pos[:, 0])
-            self._move_robots(self._cluster(self.base_pos, 0.3, (-0.95, -0.95), (0.95, 0.95)),
-                              mask)
+            b = self.world.batch_dim
+            dev = self.world.device
+            pos = self._cluster(self.base_pos, 0.3, (-0.95, -0.95), (0.95, 0.95))
+            carry = mask & (torch.rand(b, device=dev) < 0.5)
+            j = torch.randint(0, self.n_robots, (b,), device=dev)
+            rows = torch.arange(b, device=dev)
+            inside = self.base_pos + (pos[rows, j] - self.base_pos) * (0.15 / 0.3)
+            pos[rows, j] = torch.where(carry[:, None], inside, pos[rows, j])
+            self._move_robots(pos, mask)
+            home = mask & ~carry
+            self.flags.placed[:, 0] = self.flags.placed[:, 0] | home
+            self.flags.pos[:, 0] = torch.where(home[:, None], self.base_pos, self.flags.pos[:, 0])
+            self.flags.carrier[:, 0] = torch.where(carry, j, self.flags.carrier[:, 0])
+            self.flags._follow(self.robot_pos())
         self._sync()
         self._compute_events()
 
