@@ -29,6 +29,9 @@ walks = 40
 val-walks = 10
 decoder-hidden = 16
 no-paraphrases = true
+refine-rounds = 0
+dwell-walks = 0
+engine-sentences = 0
 
 [verify]
 depth = 2

@@ -132,7 +132,7 @@ def test_clare_check_fixture_takes_a_distilled_tracker(tiny_model, clare_check):
     tracker = Tracker.load(tiny_model)
     a = tracker.automata()[0]
     with pytest.raises(pytest.fail.Exception, match="clare found counterexamples"):
-        clare_check(tracker, a, depth=3, epsilon=0.05)
+        clare_check(tracker, a, depth=3, epsilon=0.05, robustness_steps=500)
 
 
 def test_verify_command_reads_init_sentences_and_prints_json(tiny_model, tmp_path, capsys):

@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import re
+import shutil
 from pathlib import Path
+
+import pytest
 
 from clare.cli import main
 
@@ -16,12 +21,30 @@ QUICK = ["--encoder", "hash-32", "--budget", "30", "--max-steps", "30", "--walks
          "--refine-rounds", "1"]
 
 
-def test_pipeline_writes_a_self_contained_report_and_reuses_stages(tmp_path, capsys,
+@pytest.fixture(scope="module")
+def first_run(tmp_path_factory) -> tuple[Path, Path, int, str]:
+    """One QUICK pipeline run shared by the tests below (each copies it before running again):
+    its run directory, its cache, its exit code and what it printed."""
+    base = tmp_path_factory.mktemp("pipeline")
+    cache, run = base / "cache", base / "run"
+    printed = io.StringIO()
+    with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(printed):
+        mp.setenv("CLARE_CACHE_DIR", str(cache))
+        code = main(["pipeline", *TASKS, "-o", str(run), *QUICK])
+    return run, cache, code, printed.getvalue()
+
+
+def _copy(first_run, tmp_path: Path, monkeypatch) -> Path:
+    """A copy of the shared run directory to run again, with the shared cache."""
+    run, cache, _code, _out = first_run
+    monkeypatch.setenv("CLARE_CACHE_DIR", str(cache))
+    return Path(shutil.copytree(run, tmp_path / "run"))
+
+
+def test_pipeline_writes_a_self_contained_report_and_reuses_stages(first_run, tmp_path, capsys,
                                                                    monkeypatch):
-    monkeypatch.setenv("CLARE_CACHE_DIR", str(tmp_path / "cache"))
-    run = tmp_path / "run"
-    code = main(["pipeline", *TASKS, "-o", str(run), *QUICK])
-    out = capsys.readouterr().out
+    run = _copy(first_run, tmp_path, monkeypatch)
+    code, out = first_run[2], first_run[3]
     cert = json.loads((run / "certificate.json").read_text())
     # 30 training steps do not make the automata yet: the checks find counterexamples, the
     # certificate says so and the command exits 1 (input failed a check)
@@ -59,13 +82,11 @@ def test_pipeline_stops_on_task_errors(tmp_path, capsys):
     assert main(["pipeline", str(tmp_path / "missing.clare"), "-o", str(tmp_path / "r")]) == 2
 
 
-def test_pipeline_rerun_with_other_training_settings_retrains_the_model(tmp_path, capsys,
-                                                                       monkeypatch):
+def test_pipeline_rerun_with_other_training_settings_retrains_the_model(first_run, tmp_path,
+                                                                       capsys, monkeypatch):
     # regression: a finished run dir re-run with another seed (or after clare's training
     # defaults changed) hit "checkpoint of another run" instead of training the new model
-    monkeypatch.setenv("CLARE_CACHE_DIR", str(tmp_path / "cache"))
-    run = tmp_path / "run"
-    main(["pipeline", *TASKS, "-o", str(run), *QUICK])
+    run = _copy(first_run, tmp_path, monkeypatch)
     first = json.loads((run / "model" / "model.json").read_text())["seed"]
     capsys.readouterr()
     code = main(["pipeline", *TASKS, "-o", str(run), *QUICK, "--seed", "1"])
@@ -75,14 +96,11 @@ def test_pipeline_rerun_with_other_training_settings_retrains_the_model(tmp_path
     assert (first, json.loads((run / "model" / "model.json").read_text())["seed"]) == (0, 1)
 
 
-def test_pipeline_cache_keys_follow_the_stage_configs(tmp_path, capsys, monkeypatch):
+def test_pipeline_cache_keys_follow_the_stage_configs(first_run, tmp_path, capsys, monkeypatch):
     """The keys are derived from each stage's typed config and inputs (no hand-bumped tag): a
     change of a verification setting re-runs verify only; the distilled model is reused."""
-    monkeypatch.setenv("CLARE_CACHE_DIR", str(tmp_path / "cache"))
-    run = tmp_path / "run"
-    main(["pipeline", *TASKS, "-o", str(run), *QUICK])
+    run = _copy(first_run, tmp_path, monkeypatch)
     stages = json.loads((run / "stages.json").read_text())
-    capsys.readouterr()
     main(["pipeline", *TASKS, "-o", str(run), *QUICK, "--depth", "3"])
     out = capsys.readouterr().out
     assert "distill: cached" in out and "verify: checking" in out

@@ -48,7 +48,8 @@ from clare.verify.emulator import DFAEmulator
 def test_inner(clare_settings, clare_check):
     print("SETTINGS", sorted(clare_settings.items()))
     a = load_task({str(TASK)!r})
-    for v in clare_check(DFAEmulator(a), a):
+    # robustness shortened (not a --clare-* option); depth, epsilon, delta left to the options
+    for v in clare_check(DFAEmulator(a), a, robustness_steps=300):
         print("VERDICT", v.method, sorted((k, v.parameters[k]) for k in
               ("depth", "epsilon", "delta") if k in v.parameters))
 """
@@ -56,7 +57,7 @@ def test_inner(clare_settings, clare_check):
 
 def test_clare_settings_and_clare_check_honour_the_command_line_options(pytester):
     """The options reach both the fixture and the checks clare_check runs when the test names
-    no parameters (a plugin that ignored them would run depth 4, epsilon 0.01)."""
+    none of their parameters (a plugin that ignored them would run depth 6, epsilon 0.001)."""
     pytester.makepyfile(INNER)
     result = pytester.runpytest("-s", "-p", "no:cacheprovider", "--clare-depth", "1",
                                 "--clare-epsilon", "0.5", "--clare-delta", "0.25")
