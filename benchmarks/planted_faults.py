@@ -85,6 +85,20 @@ FAULTS = [
             "tests/verify/test_distilled.py",
         ],
     ),
+    (
+        "a real tracker in the loop is fed its family's events in the wrong order",
+        "clare/policy/tracking.py",
+        "self.tracker.step(_select(events, self.cols))",
+        "self.tracker.step(_select(events, self.cols[::-1]))",
+        ["tests/policy/test_real_tracker.py", "tests/policy/test_tracking.py"],
+    ),
+    (
+        "tracker/DFA agreement counted over episodes that have ended",
+        "clare/policy/runner.py",
+        "agree += int(same[live].sum())",
+        "agree += int(same.sum())",
+        ["tests/policy/test_real_tracker.py", "tests/policy/test_runner.py"],
+    ),
 ]
 only = sys.argv[1:]
 with tempfile.TemporaryDirectory(prefix="clare-plant-") as tmp:

@@ -6,7 +6,7 @@ a scale is given (``--slow-scale`` or ``CLARE_SLOW_SCALE``; CI gives 0.1, their 
 when selected with ``-m slow`` (full size unless a scale is given)::
 
     pytest -q                          # slow tests deselected
-    pytest -q --slow-scale 0.1         # everything, slow tests small (what CI runs)
+    pytest -q --slow-scale 0.1         # everything, slow tests small (CI: with -n auto)
     pytest -q -m slow                  # only the slow tests, full size
 
 Hypothesis: each property test's ``max_examples`` is sized to what its law needs on the
