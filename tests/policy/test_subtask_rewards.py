@@ -147,3 +147,29 @@ def test_flag_return_idle_at_base_trains_the_release_on_the_base():
     hold, release = step(1.0), step(-1.0)
     assert bool(sc.flags.placed[carried, 0].all())
     assert (release > hold + 0.4).all()
+
+
+def test_flag_return_navigate_home_starts_include_a_flag_seen_but_not_yet_fetched():
+    """The whole task enters ``navigate_home`` when a robot comes within ``sense_r`` of the free
+    flag; training must start there too (before, every segment began with a robot within 0.04
+    of the flag, and a learned policy never fetched a flag it had only seen: 0/64 whole-task
+    episodes). A third of the prepared worlds: a robot 0.1-``sense_r`` from a free flag, its
+    ``found_flag`` firing; the others as before, the flag carried in about half of them."""
+    a = task("flag_return")
+    env = make_scenario_env("flag_return", n_envs=300, robots=3, seed=0,
+                            options={"drop_prob": 0.0})
+    sc = env.scenario
+    sc.configure_task(a)
+    env.reset()
+    sc.prepare_subtask("navigate_home", torch.ones(300, dtype=torch.bool))
+    nearest = torch.linalg.vector_norm(sc.robot_pos() - sc.flags.pos[:, 0, None], dim=-1)
+    nearest = nearest.min(dim=1).values
+    free = sc.flags.carrier[:, 0] < 0
+    seen = free & (nearest >= 0.1 - 1e-6)
+    assert 70 <= int(seen.sum()) <= 130  # a third of 300
+    assert bool((nearest[seen] <= 0.95 * sc.sense_r + 1e-6).all())
+    assert bool((nearest[~seen] <= 0.04 * 2**0.5 + 1e-6).all())  # the others by the flag
+    carried = int((~free).sum())
+    assert 70 <= carried <= 130  # half of the other two thirds
+    found = sc.events()[:, :, list(sc.EVENTS).index("found_flag")].any(dim=1)
+    assert bool(found.all())
