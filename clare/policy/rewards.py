@@ -16,7 +16,9 @@ over an existing scenario needs no new reward code:
                                                     step that changes the state pays no jump
                                                     between two states' costs
             + B [some robot's d(q) decreased]       the automaton left the state forward
-            - P [some robot's d(q) increased]       it regressed
+            - P [some robot's d(q) increased]       it regressed, or moved forward on an event
+                                                    while the world says the sub-task is not
+                                                    done (``EventScenario.subtask_done``)
             + S [world success in an accepting state]
             - a |u_i|^2 - k (collisions of robot i)
 
@@ -82,14 +84,19 @@ class StepReward:
 def subtask_reward(config: RewardConfig, dist: np.ndarray | torch.Tensor, q_prev: torch.Tensor,
                    q_now: torch.Tensor, cost_prev: torch.Tensor, cost_now: torch.Tensor,
                    success: torch.Tensor, actions: torch.Tensor,
-                   pos: torch.Tensor, robot_radius: float) -> StepReward:
+                   pos: torch.Tensor, robot_radius: float,
+                   backed: torch.Tensor | None = None) -> StepReward:
     """The rule of the module docstring. ``q_*`` (envs, robots) state indices, ``dist`` the
     automaton's :func:`distance_to_accept`, ``success`` (envs,) the world's goal condition with
-    every robot in an accepting state."""
+    every robot in an accepting state; ``backed`` (envs, robots), the scenario's
+    ``subtask_done`` of each robot's state before the step (default: all): a forward move the
+    world does not back counts as a regress."""
     d = torch.as_tensor(np.asarray(dist), device=q_now.device)
     d_prev, d_now = d[q_prev], d[q_now]
-    forward = (d_now < d_prev).any(-1)
-    regress = (d_now > d_prev).any(-1)
+    ahead = d_now < d_prev
+    hollow = ahead & ~backed if backed is not None else torch.zeros_like(ahead)
+    forward = (ahead & ~hollow).any(-1)
+    regress = ((d_now > d_prev) | hollow).any(-1)
     changed = (q_now != q_prev).any(-1)
     c = config
     if c.sparse:

@@ -297,8 +297,10 @@ class SubtaskEnv:
             w.costs = costs_now
             w.q = q_now
             world_ok = sc.success() & w.accepting[q_now].all(-1)
+            backed = torch.stack([sc.subtask_done(n) for n in w.names]).gather(
+                0, q_prev[None]).squeeze(0)
             sr = subtask_reward(self.reward_cfg, w.dist, q_prev, q_now, cost_prev, cost_now,
-                                world_ok, a, pos, sc.robot_radius)
+                                world_ok, a, pos, sc.robot_radius, backed)
             w.t = w.t + 1
             final = world_ok & (not sc.CONTINUING)
             if self.cfg.mode == "subtask":

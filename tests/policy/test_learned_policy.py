@@ -158,6 +158,39 @@ def test_segment_goes_on_until_every_robot_has_left_its_sub_task(tracker, tasks)
     the team was never trained past it: a flag_return carrier was never trained to bring the
     flag once a team-mate stepped on the base. Now the segment ends when every robot has left
     the segment's state; meanwhile each robot is paid on its own sub-task."""
+    env, w, flag = _robot_0_at_the_red_flag(tracker, tasks)
+    b = ENV.n_envs
+    first = env.step(torch.zeros(env.n_worlds, 3, 3))
+    assert w.q[:, 0].eq(1).all() and w.q[:, 1:].eq(0).all()  # only robot 0 moved on
+    assert not first["terminated"][:b].any() and not first["success"][:b].any()
+    for i in (1, 2):
+        w.sc.robots[i].set_pos(flag + 0.05 * i, batch_index=None)
+    w.sc._compute_events()
+    second = env.step(torch.zeros(env.n_worlds, 3, 3))
+    assert second["terminated"][:b].all() and second["success"][:b].all()
+
+
+def test_a_move_on_that_the_world_does_not_back_ends_the_segment_as_a_regress(tracker, tasks,
+                                                                             monkeypatch):
+    """The environment asks the scenario (``subtask_done``) whether each robot's sub-task is
+    done when its automaton moves on; when not, the step is a regress: the segment ends, failed,
+    and the robot is charged instead of paid."""
+    env, w, _ = _robot_0_at_the_red_flag(tracker, tasks)
+    b = ENV.n_envs
+    backed = env.step(torch.zeros(env.n_worlds, 3, 3))
+    env, w, _ = _robot_0_at_the_red_flag(tracker, tasks)
+    monkeypatch.setattr(w.sc, "subtask_done", lambda state: torch.zeros(b, 3, dtype=torch.bool))
+    hollow = env.step(torch.zeros(env.n_worlds, 3, 3))
+    assert w.q[:, 0].eq(1).all()  # the automaton moved on all the same
+    assert hollow["terminated"][:b].all() and not hollow["success"][:b].any()
+    assert (hollow["reward"][:b] < backed["reward"][:b]).all()
+
+
+def _robot_0_at_the_red_flag(tracker, tasks):
+    """SubtaskEnv on the red task's first sub-task with robot 0 on the red flag (found_red
+    fires) and the others far from every flag: (env, the red worlds, the flag positions)."""
+    from clare.policy.rewards import all_costs
+
     env = SubtaskEnv(ENV, tasks, tracker, seed=3)
     env.reset()
     w = env.worlds[0]  # the red task: red -> switch on found_red
@@ -172,17 +205,8 @@ def test_segment_goes_on_until_every_robot_has_left_its_sub_task(tracker, tasks)
     for i in (1, 2):
         w.sc.robots[i].set_pos(far[i - 1].expand(b, 2), batch_index=None)
     w.sc._compute_events()
-    from clare.policy.rewards import all_costs
-
     w.costs = all_costs(w.sc, w.names)
-    first = env.step(torch.zeros(env.n_worlds, 3, 3))
-    assert w.q[:, 0].eq(1).all() and w.q[:, 1:].eq(0).all()  # only robot 0 moved on
-    assert not first["terminated"][:b].any() and not first["success"][:b].any()
-    for i in (1, 2):
-        w.sc.robots[i].set_pos(flag + 0.05 * i, batch_index=None)
-    w.sc._compute_events()
-    second = env.step(torch.zeros(env.n_worlds, 3, 3))
-    assert second["terminated"][:b].all() and second["success"][:b].all()
+    return env, w, flag
 
 
 def test_train_policy_defaults_take_enough_gradient_steps():

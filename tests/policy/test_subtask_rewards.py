@@ -173,3 +173,38 @@ def test_flag_return_navigate_home_starts_include_a_flag_seen_but_not_yet_fetche
     assert 70 <= carried <= 130  # half of the other two thirds
     found = sc.events()[:, :, list(sc.EVENTS).index("found_flag")].any(dim=1)
     assert bool(found.all())
+
+
+def test_a_forward_move_the_world_does_not_back_is_a_regress():
+    """``backed`` false for the robot that moved forward: the step is paid and judged as a
+    regress (the automaton advanced on an event, the sub-task is not done)."""
+    dist = distance_to_accept(task("four_flags_red"))
+    args = dict(cost_prev=torch.ones(1, 3), cost_now=torch.ones(1, 3),
+                success=torch.tensor([False]), actions=torch.zeros(1, 3, 3),
+                pos=torch.tensor([[[0, 0], [1, 0], [0, 1]]]).float(), robot_radius=0.05)
+    q_prev, q_now = torch.tensor([[1, 1, 1]]), torch.tensor([[2, 1, 1]])
+    cfg = RewardConfig()
+    backed = subtask_reward(cfg, dist, q_prev, q_now, **args,
+                            backed=torch.tensor([[True, False, False]]))
+    hollow = subtask_reward(cfg, dist, q_prev, q_now, **args,
+                            backed=torch.tensor([[False, True, True]]))
+    assert bool(backed.forward) and not bool(backed.regress)
+    assert bool(hollow.regress) and not bool(hollow.forward)
+    assert (hollow.reward < backed.reward).all()
+
+
+def test_flag_return_backs_navigate_home_only_for_the_flag_brought_home():
+    """Stepping onto the base in ``navigate_home`` leaves it on the automaton (``on_base``);
+    the world backs that only for the robot carrying the flag, or for any once it is home."""
+    a = task("flag_return")
+    env = make_scenario_env("flag_return", n_envs=4, robots=3, seed=0,
+                            options={"drop_prob": 0.0})
+    sc = env.scenario
+    sc.configure_task(a)
+    env.reset()
+    sc.flags.carrier[:, 0] = torch.tensor([1, -1, -1, 2])
+    sc.flags.placed[:, 0] = torch.tensor([False, False, True, False])
+    done = sc.subtask_done("navigate_home")
+    assert done.tolist() == [[False, True, False], [False, False, False], [True, True, True],
+                             [False, False, True]]
+    assert bool(sc.subtask_done("explore").all()) and bool(sc.subtask_done("idle_at_base").all())

@@ -204,6 +204,15 @@ class EventScenario(BaseScenario):
     def subtask_cost(self, state: str) -> torch.Tensor:
         raise SimulationError(f"scenario {self.NAME!r} declares no sub-task {state!r}")
 
+    def subtask_done(self, state: str) -> torch.Tensor:
+        """(envs, robots) bool: whether the world backs a robot's automaton leaving ``state``
+        forward now. An automaton advances on events, and an event can fire while the sub-task
+        it stands for is not done (flag_return: a robot in ``navigate_home`` steps onto the base
+        without the flag); training counts such a step as a regress (:mod:`clare.policy.rewards`),
+        never as progress. Default: always backed."""
+        return torch.ones(self.world.batch_dim, self.n_robots, dtype=torch.bool,
+                          device=self.world.device)
+
     def subtask_names(self) -> tuple[str, ...]:
         """The sub-tasks (automaton state names) this scenario can train and run."""
         return ()

@@ -54,13 +54,22 @@ class Scenario(CaptureTheFlag):
             return (to_base - self.BASE_SLACK).clamp(min=0.0) + away[:, None]
         return super().subtask_cost(state)
 
+    def subtask_done(self, state: str) -> torch.Tensor:
+        """``navigate_home`` is done by the robot that brings the flag onto the base, or by any
+        robot once the flag is home; stepping onto the base without it is not."""
+        if state == "navigate_home":
+            carrying = self.flags.carrying(self.n_robots)[..., 0]
+            return carrying | self.flags.placed[:, 0, None]
+        return super().subtask_done(state)
+
     def prepare_subtask(self, state: str, mask: torch.Tensor) -> None:
         """``navigate_home``: a robot by the flag (carrying it in half of the other
         environments), the team around it, or, in a third of them, a robot that has just seen
         the flag from up to ``sense_r`` away (the whole task's entry into this sub-task: the
-        flag must still be fetched); ``idle_at_base``: the world when a robot has just stepped onto the
-        base: the team on the base's rim, and in half the environments one robot just inside
-        it still carrying the flag (it must let go there), in the other half the flag home."""
+        flag must still be fetched); ``idle_at_base``: the world when a robot has just stepped
+        onto the base: the team on the base's rim, and in half the environments one robot just
+        inside it still carrying the flag (it must let go there), in the other half the flag
+        home."""
         if state == "navigate_home":
             self._flag_near(mask, 0.5, seen_p=1 / 3)
         elif state == "idle_at_base":
