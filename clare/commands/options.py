@@ -30,6 +30,13 @@ def add_out(parser: argparse.ArgumentParser, metavar: str, help: str,
     action.option_strings = ["-o", "--out"]  # shown; "--output" stays registered with the parser
 
 
+def add_address(parser) -> None:
+    """``--address ADDR``: the running Ray cluster to join (``clare sweep``, ``clare
+    train-policy --workers``); ``parser`` may be a mutually exclusive group."""
+    parser.add_argument("--address", metavar="ADDR",
+                        help="join a running Ray cluster (auto, HOST:PORT, ray://HOST:PORT)")
+
+
 def add_training(parser: argparse.ArgumentParser, lengths: bool = True) -> None:
     """The training options (defaults from the config dataclasses). ``lengths``: also the walk
     length options (``clare pipeline`` leaves them out: its ``--max-length`` would be ambiguous

@@ -30,8 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     where.add_argument("--workers", type=int, metavar="N",
                        help="CPUs of the local Ray (default: every CPU): at most N one-CPU "
                        "jobs at once")
-    where.add_argument("--address", metavar="ADDR",
-                       help="join a running Ray cluster (auto, HOST:PORT, ray://HOST:PORT)")
+    from clare.commands.options import add_address
+
+    add_address(where)
     where.add_argument("--serial", action="store_true",
                        help="run the jobs one after another in this process, without Ray")
     parser.add_argument("--dry-run", action="store_true",

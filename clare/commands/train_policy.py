@@ -3,10 +3,13 @@
     clare train-policy SCENARIO --task T... --tracker MODEL_DIR -o DIR
         [--budget S] [--frames N] [--iterations N] [--device cpu|cuda] [--seed N]
         [--envs N] [--critic mappo|ippo] [--baseline vanilla|shaped] [--resume]
+        [--workers N [--address ADDR]]
 
 Sub-task segments of every (task, sub-task) pair, TorchRL ClipPPOLoss + GAE
 (:mod:`clare.policy.ppo`); a progress bar (frames, reward, sub-task success, frames/s, ETA);
 checkpoints (``policy.safetensors`` + ``policy.json``), ``curve.csv`` and ``curve.png`` in DIR.
+``--workers N`` collects in N Ray workers (TorchRL's ``RayCollector``,
+:mod:`clare.policy.ray_collect`) on a local Ray, or on the cluster at ``--address``.
 """
 
 from __future__ import annotations
@@ -57,6 +60,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "whole-task episodes, the task sentence's embedding in place of "
                              "h; vanilla: rewarded only at the goals; shaped: the sub-task "
                              "rewards of the robots' progress")
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="collect in N Ray workers (TorchRL RayCollector), each with its "
+                        "share of the worlds and its own seeds; PPO stays here (default: "
+                        "collect in this process; docs/policy.md)")
+    from clare.commands.options import add_address
+
+    add_address(parser)
     parser.add_argument("--resume", action="store_true",
                         help="continue the run checkpointed in DIR")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
@@ -81,6 +91,19 @@ def run(args: argparse.Namespace) -> int:
                     ("--epochs", args.epochs), ("--minibatch", args.minibatch)):
         if v is not None and v <= 0:
             raise UsageError(f"{flag} must be > 0, got {v}")
+    if args.workers is not None:
+        if args.workers < 1:
+            raise UsageError(f"--workers must be >= 1, got {args.workers}")
+        if args.envs % args.workers:
+            raise UsageError(f"--envs {args.envs} does not split over {args.workers} workers",
+                             hint="give --envs a multiple of --workers (worlds per task)")
+        if args.device != "cpu":
+            raise UsageError("--workers collects on CPU workers", hint="use --device cpu")
+        from clare.policy.ray_collect import require_ray
+
+        require_ray()  # the install hint before anything is loaded or written
+    elif args.address:
+        raise UsageError("--address needs --workers N (the collectors to run there)")
     out = Path(args.output)
     if args.resume and not (out / "policy.json").is_file():
         raise UsageError(f"--resume: no checkpoint in {out}")
@@ -104,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
     ppo = PPOConfig(steps=args.steps, lr=args.lr, epochs=args.epochs, minibatch=args.minibatch,
                     iterations=args.iterations,
                     frames=args.frames, budget_s=args.budget, seed=args.seed,
-                    device=args.device)
+                    device=args.device, workers=args.workers, address=args.address)
     result = train(automata, tracker, out, env_cfg, ppo, net_overrides={"critic": args.critic},
                    reward=reward,
                    resume=args.resume, progress=not args.quiet, tracker_dir=args.tracker)

@@ -72,10 +72,15 @@ class PPOConfig:
     seed: int = 0
     device: str = "cpu"
     threads: int = 1
+    #: collect in this many Ray workers (:mod:`clare.policy.ray_collect`); None: in-process
+    workers: int | None = None
+    address: str | None = None  # the Ray cluster the workers run on (None: a local Ray)
 
     def __post_init__(self) -> None:
         if self.steps < 1 or self.epochs < 1 or self.minibatch < 1:
             raise SimulationError("steps, epochs and minibatch must be >= 1")
+        if self.workers is not None and self.workers < 1:
+            raise SimulationError(f"workers must be >= 1, got {self.workers}")
         if self.iterations is None and self.frames is None and self.budget_s is None:
             raise SimulationError("give iterations, frames or a budget")
 
@@ -182,13 +187,51 @@ class Trainer:
         self.wall_s = 0.0
         self.curve: list[dict] = []
         self.obs = None
+        self.tracker = tracker
+        self.remote = None  # the RayCollection of ppo.workers, started by the first collect
+        if ppo.workers is not None:
+            if env_cfg.n_envs % ppo.workers:
+                raise SimulationError(f"{env_cfg.n_envs} worlds per task do not split over "
+                                      f"{ppo.workers} workers",
+                                      hint="give a number of envs that the workers divide")
+            if self.device.type != "cpu":
+                raise SimulationError("--workers collects on CPU workers: use --device cpu")
 
     # -- collection --------------------------------------------------------------------------
 
+    def worker_specs(self) -> list:
+        """What each Ray worker builds (:mod:`clare.policy.ray_collect`): its share of the
+        worlds and its own seed; the tracker by its directory where there is one."""
+        from dataclasses import replace
+
+        from clare.policy.ray_collect import worker_seed
+        from clare.policy.torchrl_env import EnvSpec
+
+        n = self.ppo.workers
+        share = replace(self.env_cfg, n_envs=self.env_cfg.n_envs // n)
+        tracker = self.tracker_dir if self.tracker_dir is not None else self.tracker
+        return [EnvSpec(share, tuple(self.automata), tracker, self.reward_cfg, self.net_cfg,
+                        worker_seed(self.ppo.seed, k)) for k in range(n)]
+
+    def close(self) -> None:
+        """Stop the Ray workers (if any)."""
+        if self.remote is not None:
+            self.remote.close()
+            self.remote = None
+
     @torch.no_grad()
     def collect(self):
-        """One rollout of ``steps`` steps of every world -> TensorDict [worlds, steps]."""
+        """One rollout of ``steps`` steps of every world -> TensorDict [worlds, steps]: here,
+        or in the Ray workers of ``ppo.workers``."""
         from tensordict import TensorDict
+
+        if self.ppo.workers is not None:
+            if self.remote is None:
+                from clare.policy.ray_collect import RayCollection
+
+                self.remote = RayCollection(self.worker_specs(), self.actor, self.ppo.steps,
+                                            self.ppo.address)
+            return self.remote.collect()
         from torchrl.envs.utils import ExplorationType, set_exploration_type
 
         if self.obs is None:
@@ -254,7 +297,7 @@ class Trainer:
                 for k in sums:
                     sums[k] += float(parts[k].detach())
                 count += 1
-        frames = self.env.n_worlds * self.ppo.steps
+        frames = total  # worlds x steps (the workers' shares together)
         self.frames += frames
         self.iteration += 1
         dt = time.perf_counter() - t0
@@ -414,6 +457,7 @@ def train(automata, tracker, out: Path, env_cfg: EnvConfig, ppo: PPOConfig,
                     trainer.save(out)
         finally:
             bar.close()
+            trainer.close()
         trainer.save(out)
     return TrainResult(out, trainer.iteration, trainer.frames, trainer.wall_s - start_wall,
                        trainer.curve, session_frames=trainer.frames - start_frames)

@@ -23,7 +23,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from clare.errors import ClareError, UsageError
+from clare.errors import ClareError
 from clare.sweep.jobs import Job
 
 DONE = ("ok", "check-failed")
@@ -121,16 +121,9 @@ class RayExecutor:
 
     def run(self, jobs: Sequence[Job], done: dict[str, dict[str, Any]],
             log: Log) -> dict[str, dict[str, Any]]:
-        ray = require_ray()
-        started = not ray.is_initialized()
-        if started:
-            kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
-                                  "logging_level": "ERROR"}
-            if self.address:
-                ray.init(address=self.address, **kw)
-            else:
-                ray.init(num_cpus=self.workers or os.cpu_count() or 1, **kw)
-        try:
+        from clare.ray_runtime import session
+
+        with session(require_ray(), self.address, self.workers) as ray:
             remote = ray.remote(execute)
             refs: dict[str, Any] = {}
             by_ref: dict[Any, Job] = {}
@@ -153,19 +146,13 @@ class RayExecutor:
                     results[r["key"]] = r
                     log(_line(r, len(results) - len(done), len(jobs)))
             return results
-        finally:
-            if started:
-                ray.shutdown()
 
 
 def require_ray():
-    try:
-        import ray
-    except ImportError:
-        raise UsageError("clare sweep runs its jobs on Ray, which is not installed",
-                         hint="pip install 'clare[sweep]' (or pip install 'ray>=2.40,<3'); "
-                         "--serial runs the jobs one after another without Ray") from None
-    return ray
+    from clare.ray_runtime import require_ray as _require
+
+    return _require("clare sweep runs its jobs",
+                    "--serial runs the jobs one after another without Ray")
 
 
 def _line(r: dict[str, Any], i: int, n: int) -> str:
