@@ -65,6 +65,8 @@ class RayCollection:
                 list(specs), actor, frames_per_batch=self.workers * worlds * steps,
                 total_frames=2 ** 62, collector_class=Collector, sync=True,
                 update_after_each_batch=True,
+                # the actor is no recurrent module: no InitTracker/primer transforms to add
+                collector_kwargs={"auto_register_policy_transforms": False},
                 remote_configs={"num_cpus": 1, "num_gpus": None, "memory": None})
         except BaseException:
             self._stack.close()

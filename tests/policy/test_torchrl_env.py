@@ -29,7 +29,7 @@ def test_torchrl_collector_gives_the_in_process_batch(tracker, tasks, tracker_di
     env = EnvSpec(SHORT, tuple(tasks), str(tracker_dir), RewardConfig(), trainer.net_cfg, 0)()
     torch.manual_seed(0)
     collector = Collector(env, trainer.actor, frames_per_batch=env.batch_size[0] * 6,
-                          total_frames=-1)
+                          total_frames=-1, auto_register_policy_transforms=False)
     data = next(iter(collector))
     collector.shutdown()
     assert data.batch_size == ref.batch_size == torch.Size([8, 6])
