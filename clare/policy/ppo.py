@@ -5,7 +5,9 @@ One iteration (thesis 4.3, 4.7):
 1. collect ``steps`` steps of every world of :class:`~clare.policy.rl_env.SubtaskEnv` with the
    stochastic actor into a TensorDict ``[worlds, steps]`` in TorchRL's layout (group ``robot``,
    ``next`` sub-dict, done/terminated per robot; a finished segment's ``next`` observation and h
-   are its last ones, before the world restarts);
+   are its last ones, before the world restarts); with ``workers`` (``--workers N``) the
+   worlds are split over N Ray workers and collected by TorchRL's ``RayCollector`` into the
+   same batch (:mod:`clare.policy.ray_collect`);
 2. generalised advantage estimation (TorchRL ``GAE``; truncated segments bootstrap from the
    critic, terminated ones do not);
 3. ``epochs`` passes of TorchRL's ``ClipPPOLoss`` (objective + critic + entropy) over shuffled
@@ -14,7 +16,8 @@ One iteration (thesis 4.3, 4.7):
 
 Stopping: after ``iterations``, ``frames`` (env steps x worlds) or ``budget_s`` seconds of wall
 time, whichever comes first (the budget is checked between iterations). A ``frames`` or
-``iterations`` limit is deterministic on CPU: the same seed gives the same weights.
+``iterations`` limit is deterministic on CPU: the same seed gives the same weights (tested
+in-process; with workers not tested).
 
 Checkpoints (:mod:`clare.policy.checkpoint`) every ``save_every`` iterations and at the end, a
 learning curve ``curve.csv`` and ``curve.png`` in the output directory.
@@ -209,7 +212,9 @@ class Trainer:
 
         n = self.ppo.workers
         share = replace(self.env_cfg, n_envs=self.env_cfg.n_envs // n)
-        tracker = self.tracker_dir if self.tracker_dir is not None else self.tracker
+        # by its absolute directory (a worker need not share this process's working directory)
+        tracker = str(Path(self.tracker_dir).resolve()) if self.tracker_dir is not None \
+            else self.tracker
         return [EnvSpec(share, tuple(self.automata), tracker, self.reward_cfg, self.net_cfg,
                         worker_seed(self.ppo.seed, k)) for k in range(n)]
 
