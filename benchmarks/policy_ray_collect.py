@@ -7,7 +7,9 @@ the median over repeats::
     python benchmarks/policy_ray_collect.py --tracker runs/ff-model --workers 2 --envs 8 \\
         --steps 32 --iterations 5 --repeats 3
 
-The startup (``ray.init`` and the first batch: workers import torch and VMAS) is reported apart.
+One local Ray (``--workers`` CPUs) is started for the whole run and reported apart (a second
+``ray.init`` in one process timed out on the loaded machine); the first iteration (the workers
+start and import torch and VMAS) and the workers' shutdown are reported apart too.
 """
 
 from __future__ import annotations
@@ -42,8 +44,11 @@ def run(tracker_dir: str, workers: int | None, envs: int, steps: int, epochs: in
         warm_s = time.perf_counter() - t0
         rows = [trainer.iterate() for _ in range(iterations)]
     finally:
+        t1 = time.perf_counter()
         trainer.close()
-    return {"first_iteration_s": round(warm_s, 2), "first_collect_s": first["collect_s"],
+        close_s = time.perf_counter() - t1
+    return {"first_iteration_s": round(warm_s, 2), "close_s": round(close_s, 2),
+            "first_collect_s": first["collect_s"],
             "frames_per_iteration": trainer.frames // (iterations + 1),
             "fps": statistics.median(r["frames_per_s"] for r in rows),
             "collect_s": statistics.median(r["collect_s"] for r in rows),
@@ -63,6 +68,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
     torch.set_num_threads(1)  # as clare train-policy (PPOConfig.threads)
+    import ray
+
+    t0 = time.perf_counter()
+    ray.init(num_cpus=args.workers, include_dashboard=False, log_to_driver=False,
+             logging_level="ERROR")
+    init_s = time.perf_counter() - t0
+    print(f"ray.init: {init_s:.1f} s", flush=True)
     runs: dict[str, list[dict]] = {"in-process": [], f"workers={args.workers}": []}
     for _ in range(args.repeats):
         for name, workers in (("in-process", None), (f"workers={args.workers}", args.workers)):
@@ -71,8 +83,10 @@ def main(argv: list[str] | None = None) -> int:
             runs[name].append(r)
             print(f"{name}: {r['fps']:.0f} frames/s (collect {r['collect_s']:.2f} s of "
                   f"{r['frames_per_iteration'] / r['fps']:.2f} s per iteration), first "
-                  f"iteration {r['first_iteration_s']:.1f} s", flush=True)
-    out = {"config": vars(args), "runs": runs}
+                  f"iteration {r['first_iteration_s']:.1f} s, closing {r['close_s']:.1f} s",
+                  flush=True)
+    ray.shutdown()
+    out = {"config": vars(args), "ray_init_s": round(init_s, 2), "runs": runs}
     for name, rs in runs.items():
         out[name] = {"fps": statistics.median(r["fps"] for r in rs),
                      "collect_s": statistics.median(r["collect_s"] for r in rs),

@@ -9,7 +9,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-from clare.errors import UsageError
+from clare.errors import ClareError, UsageError
 
 INSTALL = "pip install 'clare[sweep]' (or pip install 'ray>=2.40,<3')"
 
@@ -34,10 +34,16 @@ def session(ray, address: str | None = None, cpus: int | None = None) -> Iterato
     if started:
         kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
                               "logging_level": "ERROR"}
-        if address:
-            ray.init(address=address, **kw)
-        else:
-            ray.init(num_cpus=cpus or os.cpu_count() or 1, **kw)
+        try:
+            if address:
+                ray.init(address=address, **kw)
+            else:
+                ray.init(num_cpus=cpus or os.cpu_count() or 1, **kw)
+        except Exception as err:  # ray.init raises plain Exception (a timed-out startup)
+            where = f"the Ray cluster at {address}" if address else "a local Ray"
+            raise ClareError(f"could not start {where}: {err}",
+                             hint="check the address (`ray status`)" if address else
+                             "the machine may be overloaded: try again") from None
     try:
         yield ray
     finally:
