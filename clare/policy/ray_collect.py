@@ -19,6 +19,8 @@ from __future__ import annotations
 from contextlib import ExitStack
 from typing import TYPE_CHECKING
 
+from clare.errors import ClareError
+
 if TYPE_CHECKING:
     from clare.policy.torchrl_env import EnvSpec
 
@@ -80,7 +82,13 @@ class RayCollection:
         segments that succeeded)``, as :meth:`clare.policy.ppo.Trainer.collect`."""
         from clare.policy.torchrl_env import group_dones
 
-        data = next(self._iter)  # [workers, worlds / workers, steps]
+        try:
+            data = next(self._iter)  # [workers, worlds / workers, steps]
+        except Exception as err:  # a worker's ClareError (the NaN guard) comes back wrapped
+            cause = getattr(err, "cause", None)
+            if isinstance(cause, ClareError):
+                raise cause from None
+            raise
         data = data.reshape(-1, data.shape[-1]).contiguous() if data.batch_dims == 3 else data
         ended = int(data["next", "done"].sum())
         succeeded = int(data["next", "success"].sum())

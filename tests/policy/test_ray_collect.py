@@ -62,6 +62,32 @@ def test_the_workers_must_split_the_worlds(tracker, tasks):
                 net_overrides=NET)
 
 
+def test_a_workers_clare_error_reaches_the_cli_unwrapped():
+    """Ray wraps a worker's exception (RayTaskError, the original as ``cause``); the NaN guard's
+    SimulationError must reach the CLI as itself (exit 1, no traceback)."""
+
+    class Wrapped(Exception):
+        def __init__(self, cause):
+            super().__init__("ray.exceptions.RayTaskError(SimulationError)")
+            self.cause = cause
+
+    def batches():
+        raise Wrapped(SimulationError("non-finite action from the policy (NaN guard)"))
+        yield
+
+    def other():
+        raise Wrapped(ValueError("not clare's"))
+        yield
+
+    collection = RayCollection.__new__(RayCollection)
+    collection._iter = batches()
+    with pytest.raises(SimulationError, match="NaN guard"):
+        collection.collect()
+    collection._iter = other()
+    with pytest.raises(Wrapped):
+        collection.collect()
+
+
 @pytest.fixture
 def local_ray():
     """A local Ray with 2 CPUs, as the sweep tests start it (the command then uses it)."""
