@@ -50,6 +50,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--lr", type=float, default=3e-4)
     p.add_argument("--eval-every", type=int, default=25)
     p.add_argument("--full", action="store_true", help="also evaluate whole-task episodes")
+    p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                   help="a scenario option for training and the segment evaluation "
+                        "(e.g. drop_prob=0), repeatable")
     p.add_argument("--save", default=None, help="write actor and critic weights here")
     a = p.parse_args(argv)
     from clare.dsl import load_task
@@ -63,8 +66,9 @@ def main(argv: list[str] | None = None) -> int:
     tasks = [load_task(t) for t in a.task]
     tracker = load_tracker(a.tracker)
     sub = tuple(a.sub)
+    options = tuple((k, float(v)) for k, v in (o.split("=", 1) for o in a.option))
     env_cfg = EnvConfig(a.scenario, robots=a.robots, n_envs=a.envs, horizon=a.horizon,
-                        subtasks=sub)
+                        subtasks=sub, options=options)
     ppo = PPOConfig(steps=a.steps, epochs=a.epochs, minibatch=a.minibatch, iterations=a.iters,
                     lr=a.lr)
     trainer = Trainer(tasks, tracker, env_cfg, ppo,
@@ -78,7 +82,8 @@ def main(argv: list[str] | None = None) -> int:
     @torch.no_grad()
     def segments(seed=123):
         torch.manual_seed(seed)
-        cfg = EnvConfig(a.scenario, robots=a.robots, n_envs=32, horizon=a.horizon, subtasks=sub)
+        cfg = EnvConfig(a.scenario, robots=a.robots, n_envs=32, horizon=a.horizon, subtasks=sub,
+                        options=options)
         env = SubtaskEnv(cfg, tasks, tracker, seed=seed)
         out = env.reset()
         ok = bad = late = 0
