@@ -75,10 +75,23 @@ FAULTS = [
         ["tests/distill/test_model.py", "tests/distill/test_train.py"],
     ),
     (
-        "certificate bundle always says passed",
+        "certificate bundle always says passed (the dict route: verify BUNDLE, --model)",
         "clare/verify/certificate.py",
         '"passed": all(c["passed"] for c in certificates)',
         '"passed": True',
+        [
+            "tests/verify/test_certificate.py",
+            "tests/verify/test_pipeline.py",
+            "tests/verify/test_distilled.py",
+            "tests/export/test_export.py",
+            "tests/verify/test_external.py",
+        ],
+    ),
+    (
+        "certificate bundle always says passed (the typed Bundle: verify MODEL_DIR, pipeline)",
+        "clare/verify/certificate.py",
+        "        return all(c.passed for c in self.certificates)",
+        "        return True",
         [
             "tests/verify/test_certificate.py",
             "tests/verify/test_pipeline.py",
