@@ -81,7 +81,9 @@ def minimize(a: Automaton, observe: str = "labels") -> Automaton:
             if block[edge.target] >= 0:
                 merged.setdefault(int(block[edge.target]), []).append(edge.guard)
         edges.append(tuple(
-            Edge(guards.disjoin(gs), t) for t, gs in merged.items()  # one guard: itself
+            # A lone guard is kept as written: disjoin would flatten a nested AnyOf, and
+            # minimising a minimal automaton must return it as is.
+            Edge(gs[0] if len(gs) == 1 else guards.disjoin(gs), t) for t, gs in merged.items()
         ))
     return Automaton(
         events=a.events,

@@ -616,3 +616,19 @@ def test_minimize_observes_labels_by_default():
     assert minimize(b).num_states == 3
     assert minimize(b) == minimize(b, "labels")
     assert minimize(b, "acceptance").num_states == 2
+
+
+def test_minimize_keeps_a_lone_guard_as_written_so_it_is_idempotent():
+    # Found by test_minimize_is_idempotent (Hypothesis, 2026-12-18): a state whose one live
+    # edge has a nested disjunction. disjoin flattens one level per call, so folding a lone
+    # guard through it changed the guard on every minimisation.
+    from clare.automata import guards as g
+    from clare.automata.automaton import Automaton, Edge, State
+
+    nested = g.AnyOf((g.AnyOf((g.Has("a"),)),))
+    states = (State("s0", "Explore."), State("s1", "Done.", accepting=True))
+    a = Automaton(events=("a",), states=states, initial=0,
+                  edges=((Edge(nested, 0), Edge(g.Not(nested), 1)), (Edge(g.TRUE, 1),)),
+                  task="A task.", name="nested")
+    assert minimize(a) == a  # already minimal: every guard as written
+    assert minimize(minimize(a)) == a
