@@ -260,3 +260,25 @@ def test_extracted_states_that_decode_the_same_state_are_numbered_from_0(flag_re
     assert [s.description for s in automaton.states] == [
         a.states[0].description, a.states[1].description, a.states[1].description,
         a.states[0].description, a.states[1].description]
+
+
+def test_no_statistical_walks_are_drawn_when_asked_for_none(flag_return_automaton, monkeypatch):
+    # conformance_words=0 means the W-method only: walk_conformance is never entered (not
+    # entered with zero words per state either)
+    def no_walks(*args, **kwargs):
+        raise AssertionError("walk_conformance called with conformance_words=0")
+
+    monkeypatch.setattr(extract, "walk_conformance", no_walks)
+    a = flag_return_automaton
+    assert extract.check(Pair(a, DFASUL(a)), conformance_words=0).passed
+
+
+def test_the_spec_oracle_is_an_aalpy_oracle_over_the_learning_alphabet(flag_return_automaton):
+    # AALpy's wrapping oracles (BBCEqOracle) read and set the wrapped oracle's alphabet
+    a = flag_return_automaton
+    pair = Pair(a, DFASUL(a))
+    system_sul, spec_oracle = extract._aalpy_classes()
+    alphabet = list(range(pair.num_classes))
+    sul = system_sul(pair, None)
+    oracle = spec_oracle(alphabet, sul, pair, None, 1, 0, 0)
+    assert oracle.alphabet == alphabet and oracle.sul is sul
