@@ -632,3 +632,11 @@ def test_minimize_keeps_a_lone_guard_as_written_so_it_is_idempotent():
                   task="A task.", name="nested")
     assert minimize(a) == a  # already minimal: every guard as written
     assert minimize(minimize(a)) == a
+
+
+def test_minimize_table_numbers_unreachable_states_minus_1():
+    # 0 <-> 1 reachable; 2 and 3 only reach each other (and 0): block -1 for both
+    t = Table(np.array([[1], [0], [3], [0]]), 0, np.array([0, 1, 0, 1]))
+    m, block = minimize_table(t)
+    assert block.tolist() == [0, 1, -1, -1] and block.dtype == np.int64
+    assert m.delta.tolist() == [[1], [0]] and m.initial == 0 and m.outputs.tolist() == [0, 1]

@@ -282,3 +282,28 @@ def test_the_spec_oracle_is_an_aalpy_oracle_over_the_learning_alphabet(flag_retu
     sul = system_sul(pair, None)
     oracle = spec_oracle(alphabet, sul, pair, None, 1, 0, 0)
     assert oracle.alphabet == alphabet and oracle.sul is sul
+
+
+def test_cover_takes_the_larger_implicant_among_those_covering_as_many_new_minterms():
+    # on {0, 1, 3, 4, 5, 7, 8, 10} of 4 variables: primes (care, value) (9, 1), (10, 0) and
+    # (13, 8) suffice; taking the smaller (7, 0) on the tie with (10, 0) costs a fourth term
+    on = [0, 1, 3, 4, 5, 7, 8, 10]
+    cover = extract._cover(on, 4)
+    assert sorted(cover) == [(9, 1), (10, 0), (13, 8)]
+    assert {m for m in range(16) if any(m & c == v for c, v in cover)} == set(on)
+
+
+def test_extracted_numbering_does_not_depend_on_the_order_aalpy_lists_its_states(
+        flag_return_automaton):
+    from aalpy.automata import MooreMachine
+
+    a = flag_return_automaton
+    pair = Pair(a, DFASUL(a))
+    k = pair.num_classes
+    names = [a.states[i].name for i in range(3)]
+    hypothesis = _moore(pair, names, [[1] * k, [2] * k, [0] * k])
+    s0, s1, s2 = hypothesis.states
+    shuffled = MooreMachine(s0, [s0, s2, s1])
+    automaton, outputs = extract.to_automaton(hypothesis, pair, "x")
+    assert outputs == tuple(names)  # the initial state, then by AALpy's state id
+    assert extract.to_automaton(shuffled, pair, "x") == (automaton, outputs)
