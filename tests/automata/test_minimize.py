@@ -640,3 +640,31 @@ def test_minimize_table_numbers_unreachable_states_minus_1():
     m, block = minimize_table(t)
     assert block.tolist() == [0, 1, -1, -1] and block.dtype == np.int64
     assert m.delta.tolist() == [[1], [0]] and m.initial == 0 and m.outputs.tolist() == [0, 1]
+
+
+def test_group_rows_falls_back_to_the_lexicographic_sort_only_on_a_hash_collision(monkeypatch):
+    # The 64-bit hash is checked exactly; the O(m log m) lexicographic sort is the fallback,
+    # taken when two different rows share a hash, and only then.
+    import clare.automata.minimize_fast as mod
+
+    rng = np.random.default_rng(3)
+    keys = rng.integers(0, 3, 400)
+    rows = rng.integers(-1, 3, (400, 2)).astype(np.int32)  # 3 x 16 distinct (key, row): ties
+    expected = {(int(key), *map(int, row)) for key, row in zip(keys, rows, strict=True)}
+    lexsort, calls = np.lexsort, []
+    monkeypatch.setattr(mod.np, "lexsort", lambda *a, **kw: calls.append(1) or lexsort(*a, **kw))
+
+    def groups():
+        order, starts = mod._group_rows(keys, rows, 2)
+        got = []
+        for lo, hi in zip(starts, np.append(starts[1:], order.size), strict=True):
+            members = {(int(keys[i]), *map(int, rows[i])) for i in order[lo:hi]}
+            assert len(members) == 1  # a group holds one (key, row)
+            got.append(members.pop())
+        assert len(got) == len(set(got)) and set(got) == expected  # one group each
+
+    groups()
+    assert calls == []  # no collision among 48 rows with the seeded multipliers
+    monkeypatch.setattr(mod, "_mult", lambda k: np.ones(k + 1, dtype=np.uint64))
+    groups()
+    assert calls == [1]  # multipliers 1: (0, 1) and (1, 0) collide
