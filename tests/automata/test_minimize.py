@@ -668,3 +668,35 @@ def test_group_rows_falls_back_to_the_lexicographic_sort_only_on_a_hash_collisio
     monkeypatch.setattr(mod, "_mult", lambda k: np.ones(k + 1, dtype=np.uint64))
     groups()
     assert calls == [1]  # multipliers 1: (0, 1) and (1, 0) collide
+
+
+def test_a_landmark_pass_counts_states_that_cannot_reach_a_landmark_as_farthest():
+    # marks.far holds n + 1 (farther than any distance), not the BFS's -1, for the states that
+    # never reach the landmark: 3 -> 2 -> 1 -> 0 (accepting, the landmark), and a ring 4..7
+    from clare.automata.minimize_fast import _Inverse, _landmark_labels, _Landmarks, _Partition
+
+    t = Table(np.array([[0], [0], [1], [2], [5], [6], [7], [4]]), 0,
+              np.array([1, 0, 0, 0, 0, 0, 0, 0]))
+    marks = _Landmarks(8)
+    part = _Partition.from_labels(t.outputs)
+    labels = _landmark_labels(_Inverse(t), part.block_of, part.queue,
+                              Tuning(landmarks=1, landmark_depth=10**9), marks)
+    assert marks.used == {0} and marks.depth == 3
+    assert marks.far.tolist() == [0, 1, 2, 3, 9, 9, 9, 9]
+    assert _same_partition(labels, np.array([0, 1, 2, 3, 4, 4, 4, 4]))
+
+
+def test_sparse_signatures_are_the_dense_ones_as_int32_arrays():
+    from clare.automata.minimize_fast import (
+        _Inverse,
+        _Partition,
+        _signatures_dense,
+        _signatures_sparse,
+    )
+
+    t = Table(np.random.default_rng(5).integers(0, 60, (60, 3)), 0, np.arange(60) % 3)
+    part = _Partition.from_labels(t.outputs)
+    members = part.queued_members()
+    _, dense = _signatures_dense(part, members, t.delta)
+    _, sparse = _signatures_sparse(part, members, _Inverse(t))
+    assert dense.dtype == sparse.dtype == np.int32 and (dense == sparse).all()
