@@ -700,3 +700,27 @@ def test_sparse_signatures_are_the_dense_ones_as_int32_arrays():
     _, dense = _signatures_dense(part, members, t.delta)
     _, sparse = _signatures_sparse(part, members, _Inverse(t))
     assert dense.dtype == sparse.dtype == np.int32 and (dense == sparse).all()
+
+
+def test_the_plain_loop_stops_early_only_when_its_queue_exceeds_the_budget():
+    # _refine_sequential hands back with blocks still queued only when more than `budget`
+    # transitions enter them (its running count must be exact, not an overestimate)
+    from clare.automata.minimize_fast import _Inverse, _Partition, _refine_sequential
+
+    def stops_rightly(t: Table, budget: int) -> bool:
+        inverse, part = _Inverse(t), _Partition.from_labels(t.outputs)
+        nb = part.nb
+        _, _, block_of, _, queue = _refine_sequential(
+            inverse.k, *inverse.lists, part.elems, part.loc, part.block_of, part.first[:nb],
+            part.end[:nb], part.queue, budget)
+        entering = inverse.indeg[np.isin(block_of, queue)].sum()
+        return queue.size == 0 or entering > budget
+
+    t = Table(np.array([[5], [1], [7], [4], [8], [7], [6], [2], [6]]), 0,
+              np.array([0, 1, 0, 1, 0, 1, 0, 1, 1]))
+    assert stops_rightly(t, 4)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        n, k = int(rng.integers(3, 12)), int(rng.integers(1, 3))
+        t = Table(rng.integers(0, n, (n, k)), 0, rng.integers(0, 2, n))
+        assert all(stops_rightly(t, budget) for budget in range(12)), t
