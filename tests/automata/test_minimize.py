@@ -724,3 +724,15 @@ def test_the_plain_loop_stops_early_only_when_its_queue_exceeds_the_budget():
         n, k = int(rng.integers(3, 12)), int(rng.integers(1, 3))
         t = Table(rng.integers(0, n, (n, k)), 0, rng.integers(0, 2, n))
         assert all(stops_rightly(t, budget) for budget in range(12)), t
+
+
+def test_a_refinement_takes_at_most_landmark_passes_passes(monkeypatch):
+    # forced passes (every size, paused after each round) on tori that one or two passes do
+    # not finish: exactly the passes allowed are taken, then plain Hopcroft finishes
+    for side, allowed in ((20, 1), (30, 2)):
+        passes = _spy(monkeypatch, "_landmark_labels")
+        tuning = Tuning(landmark_min_states=0, landmark_passes=allowed, deep_rounds=1,
+                        landmark_rounds=1, landmarks=1, landmark_depth=10**9)
+        t = _torus(side, 4)
+        assert fast_partition(t, tuning).tolist() == hopcroft.partition(t).tolist()
+        assert len(passes) == allowed, side
