@@ -736,3 +736,29 @@ def test_a_refinement_takes_at_most_landmark_passes_passes(monkeypatch):
         t = _torus(side, 4)
         assert fast_partition(t, tuning).tolist() == hopcroft.partition(t).tolist()
         assert len(passes) == allowed, side
+
+
+def test_a_paused_refinement_pauses_below_small_round_not_at_it():
+    # _refine with `deep` pauses (returns False) before a round with fewer than small_round
+    # transitions entering the queued blocks; a round with exactly small_round is run
+    from clare.automata.minimize_fast import _Inverse, _Partition, _refine
+
+    t = Table(np.random.default_rng(6).integers(0, 50, (50, 3)), 0, np.arange(50) % 3)
+    inverse = _Inverse(t)
+    first = _Partition.from_labels(t.outputs)
+    n_in = int(inverse.indeg[first.queued_members()].sum())
+    for small, runs_a_round in ((n_in, True), (n_in + 1, False)):
+        part = _Partition.from_labels(t.outputs)
+        assert _refine(part, inverse, Tuning(small_round=small), deep=1) is False
+        assert (part.nb > first.nb) == runs_a_round, small
+
+
+def test_the_first_handovers_to_the_plain_loop_use_the_full_small_round(monkeypatch):
+    # max_handovers = 1: one hand-over at small_round, then only rounds below
+    # small_round // late_round_divisor (here 0: none) go to the plain loop
+    plain = _spy(monkeypatch, "_refine_sequential")
+    t = _doubled(_torus(12, 4))
+    tuning = Tuning(small_round=10**9, sequential_budget=0, max_handovers=1,
+                    late_round_divisor=10**10)
+    assert fast_partition(t, tuning).tolist() == hopcroft.partition(t).tolist()
+    assert len(plain) == 1
