@@ -754,11 +754,24 @@ def test_a_paused_refinement_pauses_below_small_round_not_at_it():
 
 
 def test_the_first_handovers_to_the_plain_loop_use_the_full_small_round(monkeypatch):
-    # max_handovers = 1: one hand-over at small_round, then only rounds below
+    # max_handovers hand-overs at small_round, then only rounds below
     # small_round // late_round_divisor (here 0: none) go to the plain loop
-    plain = _spy(monkeypatch, "_refine_sequential")
     t = _doubled(_torus(12, 4))
-    tuning = Tuning(small_round=10**9, sequential_budget=0, max_handovers=1,
-                    late_round_divisor=10**10)
-    assert fast_partition(t, tuning).tolist() == hopcroft.partition(t).tolist()
-    assert len(plain) == 1
+    for most in (1, 2, 10**9):
+        plain = _spy(monkeypatch, "_refine_sequential")
+        tuning = Tuning(small_round=10**9, sequential_budget=0, max_handovers=most,
+                        late_round_divisor=10**10)
+        assert fast_partition(t, tuning).tolist() == hopcroft.partition(t).tolist()
+        assert len(plain) == min(most, 12), most  # 12: all the hand-overs it takes unlimited
+
+
+def test_a_paused_refinement_pauses_after_deep_rounds():
+    # _refine(deep=d) runs d rounds, then pauses; a lock needs one round per state
+    from clare.automata.minimize_fast import _Inverse, _Partition, _refine
+
+    t = _lock(40, 2)
+    inverse = _Inverse(t)
+    for deep in (1, 2, 3):
+        part = _Partition.from_labels(t.outputs)
+        assert _refine(part, inverse, Tuning(small_round=0), deep=deep) is False
+        assert part.nb == 2 + deep, deep  # each round cuts one state off the lock's end
