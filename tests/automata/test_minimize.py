@@ -775,3 +775,23 @@ def test_a_paused_refinement_pauses_after_deep_rounds():
         part = _Partition.from_labels(t.outputs)
         assert _refine(part, inverse, Tuning(small_round=0), deep=deep) is False
         assert part.nb == 2 + deep, deep  # each round cuts one state off the lock's end
+
+
+def test_dense_and_sparse_rounds_refine_alike_round_by_round():
+    # both split by the queued blocks only (not by every block: exact too, but more work)
+    from clare.automata.minimize_fast import _Inverse, _Partition, _refine
+
+    rng = np.random.default_rng(7)
+    for n, k in ((60, 2), (200, 3)):
+        delta = rng.integers(0, n, (n, k))
+        delta[: n // 2] %= max(2, n // 10)
+        t = Table(delta, 0, rng.integers(0, 3, n))
+        inverse = _Inverse(t)
+        for deep in (1, 2, 3, 4):
+            blocks = []
+            for dense_fraction in (0.0, float("inf")):
+                part = _Partition.from_labels(t.outputs)
+                _refine(part, inverse, Tuning(dense_fraction=dense_fraction, small_round=0),
+                        deep=deep)
+                blocks.append(part.block_of.tolist())
+            assert blocks[0] == blocks[1], (n, deep)
