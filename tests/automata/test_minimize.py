@@ -795,3 +795,15 @@ def test_dense_and_sparse_rounds_refine_alike_round_by_round():
                         deep=deep)
                 blocks.append(part.block_of.tolist())
             assert blocks[0] == blocks[1], (n, deep)
+
+
+def test_a_round_that_splits_nothing_leaves_an_empty_queue_of_block_ids():
+    # 0 and 1 loop on themselves: the first round splits nothing and ends the refinement; the
+    # partition stays usable (its queue an int64 array of block ids, now empty)
+    from clare.automata.minimize_fast import _Inverse, _Partition, _refine
+
+    t = Table(np.array([[0], [1]]), 0, np.array([0, 1]))
+    part = _Partition.from_labels(t.outputs)
+    assert part.queue.size == 1
+    assert _refine(part, _Inverse(t), Tuning(small_round=0), None) is True
+    assert part.queue.dtype == np.int64 and part.queued_members().tolist() == []
