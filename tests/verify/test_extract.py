@@ -307,3 +307,73 @@ def test_extracted_numbering_does_not_depend_on_the_order_aalpy_lists_its_states
     automaton, outputs = extract.to_automaton(hypothesis, pair, "x")
     assert outputs == tuple(names)  # the initial state, then by AALpy's state id
     assert extract.to_automaton(shuffled, pair, "x") == (automaton, outputs)
+
+
+# -- starts, the system's own concat and the walks' seed (a fresh sample of mutants) -----------
+
+
+def test_extraction_from_a_start_learns_the_system_from_that_start(flag_return_automaton):
+    from clare.verify.sul import Start
+
+    a = flag_return_automaton
+    assert a.states[a.initial].name != "navigate_home"
+    x = extract.extract(Pair(a, DFASUL(a)), start=Start("navigate_home"), max_rounds=5,
+                        conformance_words=0)
+    assert x.verdict.passed and x.verdict.counterexample is None
+    assert x.outputs[0] == "navigate_home"  # the learned machine starts where the runs start
+
+
+def test_conformance_from_a_start_confirms_its_counterexample_from_that_start(
+        flag_return_automaton):
+    from clare.verify.sul import Start
+
+    a = flag_return_automaton
+    bad = Pair(a, DFASUL(a, corrupt={("navigate_home", 4): "navigate_home"}))
+    cex, _ = extract.conformance(bad, Start("navigate_home"), 1)
+    assert cex is not None and cex.confirmed and cex.start == Start("navigate_home")
+    assert cex.path[0] == "navigate_home"
+
+
+class _TupleStateSUL(DFASUL):
+    """An exact system whose hidden state is a pair of arrays, joined by its own ``concat``."""
+
+    def initial(self, batch, start=None):
+        h = super().initial(batch, start)
+        return h, h.copy()
+
+    def step(self, h, events):
+        nxt = super().step(h[0], events)
+        return nxt, nxt.copy()
+
+    def output(self, h):
+        return super().output(h[0])
+
+    def take(self, h, idx):
+        return h[0][idx], h[1][idx]
+
+    def concat(self, hs):
+        return np.concatenate([x[0] for x in hs]), np.concatenate([x[1] for x in hs])
+
+
+def test_conformance_joins_the_access_words_states_with_the_systems_own_concat(
+        flag_return_automaton):
+    a = flag_return_automaton
+    cex, counts = extract.conformance(Pair(a, _TupleStateSUL(a)), None, 1)
+    assert cex is None and counts["words"] > 0
+
+
+def test_walk_conformance_draws_its_walks_from_its_seed(flag_return_automaton, monkeypatch):
+    a = flag_return_automaton
+    batches, run = [], Pair.run
+
+    def spy(self, words, start=None, lengths=None):
+        batches.append(np.array(words))
+        return run(self, words, start, lengths)
+
+    monkeypatch.setattr(Pair, "run", spy)
+    for seed in (3, 3, 4):
+        cex, _ = extract.walk_conformance(Pair(a, DFASUL(a)), None, 4, seed=seed)
+        assert cex is None
+    same, other = batches[1], batches[2]
+    assert np.array_equal(batches[0], same)
+    assert not (same.shape == other.shape and np.array_equal(same, other))
