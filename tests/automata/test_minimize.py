@@ -616,3 +616,194 @@ def test_minimize_observes_labels_by_default():
     assert minimize(b).num_states == 3
     assert minimize(b) == minimize(b, "labels")
     assert minimize(b, "acceptance").num_states == 2
+
+
+def test_minimize_keeps_a_lone_guard_as_written_so_it_is_idempotent():
+    # Found by test_minimize_is_idempotent (Hypothesis, 2026-12-18): a state whose one live
+    # edge has a nested disjunction. disjoin flattens one level per call, so folding a lone
+    # guard through it changed the guard on every minimisation.
+    from clare.automata import guards as g
+    from clare.automata.automaton import Automaton, Edge, State
+
+    nested = g.AnyOf((g.AnyOf((g.Has("a"),)),))
+    states = (State("s0", "Explore."), State("s1", "Done.", accepting=True))
+    a = Automaton(events=("a",), states=states, initial=0,
+                  edges=((Edge(nested, 0), Edge(g.Not(nested), 1)), (Edge(g.TRUE, 1),)),
+                  task="A task.", name="nested")
+    assert minimize(a) == a  # already minimal: every guard as written
+    assert minimize(minimize(a)) == a
+
+
+def test_minimize_table_numbers_unreachable_states_minus_1():
+    # 0 <-> 1 reachable; 2 and 3 only reach each other (and 0): block -1 for both
+    t = Table(np.array([[1], [0], [3], [0]]), 0, np.array([0, 1, 0, 1]))
+    m, block = minimize_table(t)
+    assert block.tolist() == [0, 1, -1, -1] and block.dtype == np.int64
+    assert m.delta.tolist() == [[1], [0]] and m.initial == 0 and m.outputs.tolist() == [0, 1]
+
+
+def test_group_rows_falls_back_to_the_lexicographic_sort_only_on_a_hash_collision(monkeypatch):
+    # The 64-bit hash is checked exactly; the O(m log m) lexicographic sort is the fallback,
+    # taken when two different rows share a hash, and only then.
+    import clare.automata.minimize_fast as mod
+
+    rng = np.random.default_rng(3)
+    keys = rng.integers(0, 3, 400)
+    rows = rng.integers(-1, 3, (400, 2)).astype(np.int32)  # 3 x 16 distinct (key, row): ties
+    expected = {(int(key), *map(int, row)) for key, row in zip(keys, rows, strict=True)}
+    lexsort, calls = np.lexsort, []
+    monkeypatch.setattr(mod.np, "lexsort", lambda *a, **kw: calls.append(1) or lexsort(*a, **kw))
+
+    def groups():
+        order, starts = mod._group_rows(keys, rows, 2)
+        got = []
+        for lo, hi in zip(starts, np.append(starts[1:], order.size), strict=True):
+            members = {(int(keys[i]), *map(int, rows[i])) for i in order[lo:hi]}
+            assert len(members) == 1  # a group holds one (key, row)
+            got.append(members.pop())
+        assert len(got) == len(set(got)) and set(got) == expected  # one group each
+
+    groups()
+    assert calls == []  # no collision among 48 rows with the seeded multipliers
+    monkeypatch.setattr(mod, "_mult", lambda k: np.ones(k + 1, dtype=np.uint64))
+    groups()
+    assert calls == [1]  # multipliers 1: (0, 1) and (1, 0) collide
+
+
+def test_a_landmark_pass_counts_states_that_cannot_reach_a_landmark_as_farthest():
+    # marks.far holds n + 1 (farther than any distance), not the BFS's -1, for the states that
+    # never reach the landmark: 3 -> 2 -> 1 -> 0 (accepting, the landmark), and a ring 4..7
+    from clare.automata.minimize_fast import _Inverse, _landmark_labels, _Landmarks, _Partition
+
+    t = Table(np.array([[0], [0], [1], [2], [5], [6], [7], [4]]), 0,
+              np.array([1, 0, 0, 0, 0, 0, 0, 0]))
+    marks = _Landmarks(8)
+    part = _Partition.from_labels(t.outputs)
+    labels = _landmark_labels(_Inverse(t), part.block_of, part.queue,
+                              Tuning(landmarks=1, landmark_depth=10**9), marks)
+    assert marks.used == {0} and marks.depth == 3
+    assert marks.far.tolist() == [0, 1, 2, 3, 9, 9, 9, 9]
+    assert _same_partition(labels, np.array([0, 1, 2, 3, 4, 4, 4, 4]))
+
+
+def test_sparse_signatures_are_the_dense_ones_as_int32_arrays():
+    from clare.automata.minimize_fast import (
+        _Inverse,
+        _Partition,
+        _signatures_dense,
+        _signatures_sparse,
+    )
+
+    t = Table(np.random.default_rng(5).integers(0, 60, (60, 3)), 0, np.arange(60) % 3)
+    part = _Partition.from_labels(t.outputs)
+    members = part.queued_members()
+    _, dense = _signatures_dense(part, members, t.delta)
+    _, sparse = _signatures_sparse(part, members, _Inverse(t))
+    assert dense.dtype == sparse.dtype == np.int32 and (dense == sparse).all()
+
+
+def test_the_plain_loop_stops_early_only_when_its_queue_exceeds_the_budget():
+    # _refine_sequential hands back with blocks still queued only when more than `budget`
+    # transitions enter them (its running count must be exact, not an overestimate)
+    from clare.automata.minimize_fast import _Inverse, _Partition, _refine_sequential
+
+    def stops_rightly(t: Table, budget: int) -> bool:
+        inverse, part = _Inverse(t), _Partition.from_labels(t.outputs)
+        nb = part.nb
+        _, _, block_of, _, queue = _refine_sequential(
+            inverse.k, *inverse.lists, part.elems, part.loc, part.block_of, part.first[:nb],
+            part.end[:nb], part.queue, budget)
+        entering = inverse.indeg[np.isin(block_of, queue)].sum()
+        return queue.size == 0 or entering > budget
+
+    t = Table(np.array([[5], [1], [7], [4], [8], [7], [6], [2], [6]]), 0,
+              np.array([0, 1, 0, 1, 0, 1, 0, 1, 1]))
+    assert stops_rightly(t, 4)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        n, k = int(rng.integers(3, 12)), int(rng.integers(1, 3))
+        t = Table(rng.integers(0, n, (n, k)), 0, rng.integers(0, 2, n))
+        assert all(stops_rightly(t, budget) for budget in range(12)), t
+
+
+def test_a_refinement_takes_at_most_landmark_passes_passes(monkeypatch):
+    # forced passes (every size, paused after each round) on tori that one or two passes do
+    # not finish: exactly the passes allowed are taken, then plain Hopcroft finishes
+    for side, allowed in ((20, 1), (30, 2)):
+        passes = _spy(monkeypatch, "_landmark_labels")
+        tuning = Tuning(landmark_min_states=0, landmark_passes=allowed, deep_rounds=1,
+                        landmark_rounds=1, landmarks=1, landmark_depth=10**9)
+        t = _torus(side, 4)
+        assert fast_partition(t, tuning).tolist() == hopcroft.partition(t).tolist()
+        assert len(passes) == allowed, side
+
+
+def test_a_paused_refinement_pauses_below_small_round_not_at_it():
+    # _refine with `deep` pauses (returns False) before a round with fewer than small_round
+    # transitions entering the queued blocks; a round with exactly small_round is run
+    from clare.automata.minimize_fast import _Inverse, _Partition, _refine
+
+    t = Table(np.random.default_rng(6).integers(0, 50, (50, 3)), 0, np.arange(50) % 3)
+    inverse = _Inverse(t)
+    first = _Partition.from_labels(t.outputs)
+    n_in = int(inverse.indeg[first.queued_members()].sum())
+    for small, runs_a_round in ((n_in, True), (n_in + 1, False)):
+        part = _Partition.from_labels(t.outputs)
+        assert _refine(part, inverse, Tuning(small_round=small), deep=1) is False
+        assert (part.nb > first.nb) == runs_a_round, small
+
+
+def test_the_first_handovers_to_the_plain_loop_use_the_full_small_round(monkeypatch):
+    # max_handovers hand-overs at small_round, then only rounds below
+    # small_round // late_round_divisor (here 0: none) go to the plain loop
+    t = _doubled(_torus(12, 4))
+    for most in (1, 2, 10**9):
+        plain = _spy(monkeypatch, "_refine_sequential")
+        tuning = Tuning(small_round=10**9, sequential_budget=0, max_handovers=most,
+                        late_round_divisor=10**10)
+        assert fast_partition(t, tuning).tolist() == hopcroft.partition(t).tolist()
+        assert len(plain) == min(most, 12), most  # 12: all the hand-overs it takes unlimited
+
+
+def test_a_paused_refinement_pauses_after_deep_rounds():
+    # _refine(deep=d) runs d rounds, then pauses; a lock needs one round per state
+    from clare.automata.minimize_fast import _Inverse, _Partition, _refine
+
+    t = _lock(40, 2)
+    inverse = _Inverse(t)
+    for deep in (1, 2, 3):
+        part = _Partition.from_labels(t.outputs)
+        assert _refine(part, inverse, Tuning(small_round=0), deep=deep) is False
+        assert part.nb == 2 + deep, deep  # each round cuts one state off the lock's end
+
+
+def test_dense_and_sparse_rounds_refine_alike_round_by_round():
+    # both split by the queued blocks only (not by every block: exact too, but more work)
+    from clare.automata.minimize_fast import _Inverse, _Partition, _refine
+
+    rng = np.random.default_rng(7)
+    for n, k in ((60, 2), (200, 3)):
+        delta = rng.integers(0, n, (n, k))
+        delta[: n // 2] %= max(2, n // 10)
+        t = Table(delta, 0, rng.integers(0, 3, n))
+        inverse = _Inverse(t)
+        for deep in (1, 2, 3, 4):
+            blocks = []
+            for dense_fraction in (0.0, float("inf")):
+                part = _Partition.from_labels(t.outputs)
+                _refine(part, inverse, Tuning(dense_fraction=dense_fraction, small_round=0),
+                        deep=deep)
+                blocks.append(part.block_of.tolist())
+            assert blocks[0] == blocks[1], (n, deep)
+
+
+def test_a_round_that_splits_nothing_leaves_an_empty_queue_of_block_ids():
+    # 0 and 1 loop on themselves: the first round splits nothing and ends the refinement; the
+    # partition stays usable (its queue an int64 array of block ids, now empty)
+    from clare.automata.minimize_fast import _Inverse, _Partition, _refine
+
+    t = Table(np.array([[0], [1]]), 0, np.array([0, 1]))
+    part = _Partition.from_labels(t.outputs)
+    assert part.queue.size == 1
+    assert _refine(part, _Inverse(t), Tuning(small_round=0), None) is True
+    assert part.queue.dtype == np.int64 and part.queued_members().tolist() == []

@@ -260,3 +260,120 @@ def test_extracted_states_that_decode_the_same_state_are_numbered_from_0(flag_re
     assert [s.description for s in automaton.states] == [
         a.states[0].description, a.states[1].description, a.states[1].description,
         a.states[0].description, a.states[1].description]
+
+
+def test_no_statistical_walks_are_drawn_when_asked_for_none(flag_return_automaton, monkeypatch):
+    # conformance_words=0 means the W-method only: walk_conformance is never entered (not
+    # entered with zero words per state either)
+    def no_walks(*args, **kwargs):
+        raise AssertionError("walk_conformance called with conformance_words=0")
+
+    monkeypatch.setattr(extract, "walk_conformance", no_walks)
+    a = flag_return_automaton
+    assert extract.check(Pair(a, DFASUL(a)), conformance_words=0).passed
+
+
+def test_the_spec_oracle_is_an_aalpy_oracle_over_the_learning_alphabet(flag_return_automaton):
+    # AALpy's wrapping oracles (BBCEqOracle) read and set the wrapped oracle's alphabet
+    a = flag_return_automaton
+    pair = Pair(a, DFASUL(a))
+    system_sul, spec_oracle = extract._aalpy_classes()
+    alphabet = list(range(pair.num_classes))
+    sul = system_sul(pair, None)
+    oracle = spec_oracle(alphabet, sul, pair, None, 1, 0, 0)
+    assert oracle.alphabet == alphabet and oracle.sul is sul
+
+
+def test_cover_takes_the_larger_implicant_among_those_covering_as_many_new_minterms():
+    # on {0, 1, 3, 4, 5, 7, 8, 10} of 4 variables: primes (care, value) (9, 1), (10, 0) and
+    # (13, 8) suffice; taking the smaller (7, 0) on the tie with (10, 0) costs a fourth term
+    on = [0, 1, 3, 4, 5, 7, 8, 10]
+    cover = extract._cover(on, 4)
+    assert sorted(cover) == [(9, 1), (10, 0), (13, 8)]
+    assert {m for m in range(16) if any(m & c == v for c, v in cover)} == set(on)
+
+
+def test_extracted_numbering_does_not_depend_on_the_order_aalpy_lists_its_states(
+        flag_return_automaton):
+    from aalpy.automata import MooreMachine
+
+    a = flag_return_automaton
+    pair = Pair(a, DFASUL(a))
+    k = pair.num_classes
+    names = [a.states[i].name for i in range(3)]
+    hypothesis = _moore(pair, names, [[1] * k, [2] * k, [0] * k])
+    s0, s1, s2 = hypothesis.states
+    shuffled = MooreMachine(s0, [s0, s2, s1])
+    automaton, outputs = extract.to_automaton(hypothesis, pair, "x")
+    assert outputs == tuple(names)  # the initial state, then by AALpy's state id
+    assert extract.to_automaton(shuffled, pair, "x") == (automaton, outputs)
+
+
+# -- starts, the system's own concat and the walks' seed (a fresh sample of mutants) -----------
+
+
+def test_extraction_from_a_start_learns_the_system_from_that_start(flag_return_automaton):
+    from clare.verify.sul import Start
+
+    a = flag_return_automaton
+    assert a.states[a.initial].name != "navigate_home"
+    x = extract.extract(Pair(a, DFASUL(a)), start=Start("navigate_home"), max_rounds=5,
+                        conformance_words=0)
+    assert x.verdict.passed and x.verdict.counterexample is None
+    assert x.outputs[0] == "navigate_home"  # the learned machine starts where the runs start
+
+
+def test_conformance_from_a_start_confirms_its_counterexample_from_that_start(
+        flag_return_automaton):
+    from clare.verify.sul import Start
+
+    a = flag_return_automaton
+    bad = Pair(a, DFASUL(a, corrupt={("navigate_home", 4): "navigate_home"}))
+    cex, _ = extract.conformance(bad, Start("navigate_home"), 1)
+    assert cex is not None and cex.confirmed and cex.start == Start("navigate_home")
+    assert cex.path[0] == "navigate_home"
+
+
+class _TupleStateSUL(DFASUL):
+    """An exact system whose hidden state is a pair of arrays, joined by its own ``concat``."""
+
+    def initial(self, batch, start=None):
+        h = super().initial(batch, start)
+        return h, h.copy()
+
+    def step(self, h, events):
+        nxt = super().step(h[0], events)
+        return nxt, nxt.copy()
+
+    def output(self, h):
+        return super().output(h[0])
+
+    def take(self, h, idx):
+        return h[0][idx], h[1][idx]
+
+    def concat(self, hs):
+        return np.concatenate([x[0] for x in hs]), np.concatenate([x[1] for x in hs])
+
+
+def test_conformance_joins_the_access_words_states_with_the_systems_own_concat(
+        flag_return_automaton):
+    a = flag_return_automaton
+    cex, counts = extract.conformance(Pair(a, _TupleStateSUL(a)), None, 1)
+    assert cex is None and counts["words"] > 0
+
+
+def test_walk_conformance_draws_its_walks_from_its_seed(flag_return_automaton, monkeypatch):
+    a = flag_return_automaton
+    batches, run = [], Pair.run
+
+    def spy(self, words, start=None, lengths=None):
+        batches.append(np.array(words))
+        return run(self, words, start, lengths)
+
+    monkeypatch.setattr(Pair, "run", spy)
+    for seed in (3, 3, 4):
+        cex, _ = extract.walk_conformance(Pair(a, DFASUL(a)), None, 4, seed=seed)
+        assert cex is None
+    same, other = batches[1], batches[2]
+    assert np.array_equal(batches[0], same)
+    assert not (same.shape == other.shape and np.array_equal(same, other))
