@@ -20,6 +20,7 @@ import json
 import sys
 from pathlib import Path
 
+from clare.decoder.model import DecoderConfig
 from clare.errors import DistillError, UsageError
 
 HELP = "train, evaluate and query the semantic decoder D_phi (sentence -> ROI label)"
@@ -43,25 +44,39 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     t.add_argument("-o", "--output", required=True, metavar="MODEL",
                    help="writes MODEL.safetensors and MODEL.json")
     t.add_argument("--encoder", default=None, help="sentence encoder (default all-MiniLM-L6-v2)")
-    t.add_argument("--hidden", type=_hidden, default=(128, 128), metavar="H,H",
-                   help="hidden layer sizes (default 128,128; thesis: 128 / 128,128 / 256,256)")
-    t.add_argument("--epochs", type=int, default=750, help="epochs (default 750, thesis)")
-    t.add_argument("--lr", type=float, default=1e-4, help="Adam learning rate (default 1e-4)")
-    t.add_argument("--batch-size", type=int, default=128, help="batch size (default 128)")
-    t.add_argument("--dropout", type=float, default=0.0, help="dropout (default 0, thesis)")
-    t.add_argument("--weight-decay", type=float, default=0.0,
-                   help="Adam weight decay (default 0, thesis)")
-    t.add_argument("--weights", type=float, nargs=4, default=(1.0, 1.0, 1.0, 1.0),
+    d = DecoderConfig()
+    t.add_argument("--hidden", type=_hidden, default=d.hidden, metavar="H,H",
+                   help=f"hidden layer sizes (default {','.join(map(str, d.hidden))}; thesis: "
+                        "128 / 128,128 / 256,256)")
+    t.add_argument("--epochs", type=int, default=d.epochs,
+                   help=f"most epochs (default {d.epochs})")
+    t.add_argument("--lr", type=float, default=d.lr,
+                   help=f"Adam learning rate (default {d.lr:g})")
+    t.add_argument("--batch-size", type=int, default=d.batch_size,
+                   help=f"batch size (default {d.batch_size})")
+    t.add_argument("--dropout", type=float, default=d.dropout,
+                   help=f"dropout (default {d.dropout:g}; thesis 0)")
+    t.add_argument("--weight-decay", type=float, default=d.weight_decay,
+                   help=f"Adam weight decay (default {d.weight_decay:g}; thesis 0)")
+    t.add_argument("--weights", type=float, nargs=4,
+                   default=(d.a_spat, d.b_conf, d.c_color, d.d_num),
                    metavar=("A", "B", "C", "D"),
                    help="eq. 3.13 weights of the grid, confidence, colour and count losses "
-                        "(default 1 1 1 1)")
-    t.add_argument("--seed", type=int, default=0)
+                        f"(default {d.a_spat:g} {d.b_conf:g} {d.c_color:g} {d.d_num:g})")
+    t.add_argument("--patience", type=int, default=d.patience,
+                   help="stop once the validation split's loss (split 'val', from clare "
+                        "sentences --explore --val-n) has not improved for this many epochs, "
+                        f"keep the best epoch's weights (default {d.patience}; 0 never)")
+    t.add_argument("--per-head", action=argparse.BooleanOptionalAction, default=d.per_head,
+                   help="one trunk per head, each kept at its own best validation epoch "
+                        f"(default {'on' if d.per_head else 'off'}; thesis: one shared trunk)")
+    t.add_argument("--seed", type=int, default=d.seed)
     t.add_argument("--cache-dir", metavar="DIR", help="embedding cache (default ~/.cache/clare)")
     t.add_argument("--json", action="store_true", help="print the summary as JSON")
     e = sub.add_parser("eval", help="score D_phi on a split beside the mean/majority baseline")
     e.add_argument("model", metavar="MODEL")
     e.add_argument("data", metavar="DATA.jsonl")
-    e.add_argument("--split", choices=("heldout", "train", "all"), default="heldout")
+    e.add_argument("--split", choices=("heldout", "val", "train", "all"), default="heldout")
     e.add_argument("--check", action="store_true",
                    help="exit 1 when a target (centroid <= 1 cell, colour and count >= 98%%, "
                         "confidence >= 95%%) is missed")
@@ -103,10 +118,9 @@ def _encoder(name: str | None, cache_dir: str | None):
 
 def _train(args: argparse.Namespace) -> int:
     from clare.decoder import data, io, metrics, predict, train
-    from clare.decoder.model import DecoderConfig
 
-    if args.epochs < 1 or args.batch_size < 1 or args.lr <= 0:
-        raise UsageError("--epochs and --batch-size must be >= 1, --lr > 0")
+    if args.epochs < 1 or args.batch_size < 1 or args.lr <= 0 or args.patience < 0:
+        raise UsageError("--epochs and --batch-size must be >= 1, --lr > 0, --patience >= 0")
     if not 0 <= args.dropout < 1 or args.weight_decay < 0 or min(args.weights) < 0:
         raise UsageError("--dropout must be in [0, 1), --weight-decay and --weights >= 0")
     out = Path(args.output)
@@ -114,15 +128,18 @@ def _train(args: argparse.Namespace) -> int:
         raise UsageError(f"no such directory: {out.parent}")
     records = _data(args.data)
     tr, ho = data.split_records(records)
+    vr = data.validation_records(records)
     if not tr:
         raise DistillError(f"{args.data}: no training pairs (split 'train')")
     cfg = DecoderConfig(hidden=args.hidden, lr=args.lr, batch_size=args.batch_size,
                         epochs=args.epochs, a_spat=args.weights[0], b_conf=args.weights[1],
                         c_color=args.weights[2], d_num=args.weights[3], seed=args.seed,
-                        dropout=args.dropout, weight_decay=args.weight_decay)
+                        dropout=args.dropout, weight_decay=args.weight_decay,
+                        patience=args.patience, per_head=args.per_head)
     enc = _encoder(args.encoder, args.cache_dir)
     train_pairs = data.make_pairs(tr, enc)
     held_pairs = data.make_pairs(ho, enc) if ho else None
+    val_pairs = data.make_pairs(vr, enc) if vr else None
     bar = None
     if sys.stderr.isatty() and not args.json:
         from tqdm import tqdm
@@ -134,30 +151,44 @@ def _train(args: argparse.Namespace) -> int:
             bar.update(1)
             bar.set_postfix(loss=f"{loss:.3f}", val="-" if val is None else f"{val:.3f}")
 
-    model, hist = train.train(cfg, train_pairs, held_pairs, progress=tick)
+    if val_pairs is None:  # the held-out split is only measured, never used to stop
+        model, hist = train.train(cfg, train_pairs, held_pairs, progress=tick)
+    else:
+        model, hist = train.train(cfg, train_pairs, val_pairs, progress=tick, test=held_pairs)
     if bar is not None:
         bar.close()
     base = metrics.fit_baseline(train_pairs.targets)
     summary: dict = {"output": str(out), "encoder": enc.id, "train_pairs": len(tr),
-                     "heldout_pairs": len(ho), "epochs": cfg.epochs,
+                     "val_pairs": len(vr), "heldout_pairs": len(ho),
+                     "epochs": len(hist.train), "best_epoch": hist.best_epoch,
                      "train_seconds": round(hist.seconds, 1),
                      "train_cpu_seconds": round(hist.cpu_seconds, 1)}
+    if val_pairs is not None:
+        summary["val"] = predict.evaluate(model, val_pairs.embeddings,
+                                          val_pairs.targets).to_dict()
+        summary["val_baseline"] = base.scores(val_pairs.targets).to_dict()
     if held_pairs is not None:
         summary["heldout"] = predict.evaluate(model, held_pairs.embeddings,
                                               held_pairs.targets).to_dict()
         summary["baseline"] = base.scores(held_pairs.targets).to_dict()
     meta = {"encoder": enc.id, "config": cfg.to_dict(), "data": {
-        "path": str(args.data), "digest": data.digest(tr), "train": len(tr),
+        "path": str(args.data), "digest": data.digest(tr), "train": len(tr), "val": len(vr),
         "heldout": len(ho)}, "baseline": base.to_dict(), "history": hist.to_dict(),
-        "scores": {k: summary[k] for k in ("heldout", "baseline") if k in summary}}
+        "scores": {k: summary[k] for k in ("val", "val_baseline", "heldout", "baseline")
+                   if k in summary}}
     io.save(model, out, meta)
     if args.json:
         print(json.dumps(summary, indent=1))
     else:
-        print(f"trained D_phi {list(cfg.hidden)} on {len(tr)} pairs ({enc.id}) in "
+        print(f"trained D_phi {list(cfg.hidden)} on {len(tr)} pairs ({enc.id}), "
+              f"{len(hist.train)} epochs (weights of epoch {hist.best_epoch + 1}) in "
               f"{hist.seconds:.1f} s ({hist.cpu_seconds:.1f} s CPU); wrote {io.paths(out)[0]} "
               f"and {io.paths(out)[1]}")
+        if "val" in summary:
+            print("validation split:")
+            _table(summary["val"], summary["val_baseline"], len(vr))
         if "heldout" in summary:
+            print("held-out split:")
             _table(summary["heldout"], summary["baseline"], len(ho))
     return 0
 

@@ -66,6 +66,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="exploration labels instead of task files (thesis 3.2): N training "
                         "pairs, --heldout-n held-out pairs, --llm N more via the LLM "
                         "(clare.explore)")
+    parser.add_argument("--val-n", type=int, default=0, metavar="M",
+                        help="with --explore: M validation pairs (split 'val') from a cut of the "
+                        "training lists, held out from training by template and lexicon (to "
+                        "choose settings on; default 0)")
     add_backend_arguments(parser)
 
 

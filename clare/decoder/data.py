@@ -81,6 +81,11 @@ def split_records(records: Sequence[ExploreSentence]) -> tuple[list[ExploreSente
     return train, held
 
 
+def validation_records(records: Sequence[ExploreSentence]) -> list[ExploreSentence]:
+    """The validation records (``split`` = ``"val"``: ``clare sentences --explore --val-n``)."""
+    return [r for r in records if r.split == "val"]
+
+
 def load(path: str | Path) -> list[ExploreSentence]:
     """Exploration pairs from a JSONL file (``clare sentences --explore``)."""
     return load_jsonl(path)

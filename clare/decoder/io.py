@@ -59,8 +59,9 @@ def load(path: str | Path) -> tuple[DPhi, dict]:
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise SerializationError(f"{mpath}: not a {FORMAT} file")
     try:
-        dropout = float(meta.get("config", {}).get("dropout", 0.0))
-        model = DPhi(int(meta["dim"]), tuple(int(h) for h in meta["hidden"]), dropout)
+        conf = meta.get("config", {})
+        model = DPhi(int(meta["dim"]), tuple(int(h) for h in meta["hidden"]),
+                     float(conf.get("dropout", 0.0)), bool(conf.get("per_head", False)))
         model.load_state_dict(load_file(str(wpath)))
     except (KeyError, TypeError, ValueError, RuntimeError, SafetensorError, OSError) as err:
         raise SerializationError(f"{wpath}: cannot load the decoder: "

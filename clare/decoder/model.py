@@ -39,12 +39,20 @@ class DecoderConfig:
     #: not in the thesis (0 there): dropout after each hidden layer, Adam's L2 weight decay
     dropout: float = 0.0
     weight_decay: float = 0.0
+    #: not in the thesis (0 there: a fixed number of epochs): stop once the validation loss has
+    #: not improved for this many epochs and keep its best epoch's weights (needs a validation
+    #: split; 0 never stops early)
+    patience: int = 0
+    #: not in the thesis (one shared trunk there): give each head a trunk of its own, so the
+    #: heads do not compete for one representation, and (with ``patience``) keep each head at
+    #: its own best validation epoch
+    per_head: bool = False
 
     def __post_init__(self) -> None:
         if not self.hidden or any(int(h) < 1 for h in self.hidden):
             raise DistillError(f"hidden layers must be positive sizes, got {self.hidden}")
-        if self.lr <= 0 or self.batch_size < 1 or self.epochs < 1:
-            raise DistillError("lr must be > 0, batch size and epochs >= 1")
+        if self.lr <= 0 or self.batch_size < 1 or self.epochs < 1 or self.patience < 0:
+            raise DistillError("lr must be > 0, batch size and epochs >= 1, patience >= 0")
         if not 0.0 <= self.dropout < 1.0 or self.weight_decay < 0:
             raise DistillError("dropout must be in [0, 1), weight decay >= 0")
         if min(self.a_spat, self.b_conf, self.c_color, self.d_num) < 0:
@@ -62,30 +70,50 @@ class DecoderConfig:
         return cls(**d)
 
 
+#: the head -> its term of :func:`loss_terms`
+TERMS: dict[str, str] = {"roi": "spat", "confidence": "conf", "colour": "color", "count": "num"}
 HEADS: dict[str, int] = {"roi": GRID * GRID, "confidence": len(CONFIDENCES),
                          "colour": len(COLOURS), "count": len(COUNTS)}
 
 
-class DPhi(nn.Module):
-    """The decoder: ``forward(g) -> {head: logits}``."""
+def _trunk(dim: int, hidden: tuple[int, ...], dropout: float) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    width = dim
+    for h in hidden:
+        layers += [nn.Linear(width, int(h)), nn.ReLU()]
+        if dropout:
+            layers.append(nn.Dropout(dropout))
+        width = int(h)
+    return nn.Sequential(*layers)
 
-    def __init__(self, dim: int, hidden: tuple[int, ...], dropout: float = 0.0) -> None:
+
+class DPhi(nn.Module):
+    """The decoder: ``forward(g) -> {head: logits}``; one shared trunk, or with ``per_head``
+    one trunk per head (``trunks``)."""
+
+    def __init__(self, dim: int, hidden: tuple[int, ...], dropout: float = 0.0,
+                 per_head: bool = False) -> None:
         super().__init__()
-        layers: list[nn.Module] = []
-        width = dim
-        for h in hidden:
-            layers += [nn.Linear(width, int(h)), nn.ReLU()]
-            if dropout:
-                layers.append(nn.Dropout(dropout))
-            width = int(h)
-        self.trunk = nn.Sequential(*layers)
+        width = int(hidden[-1])
+        if per_head:
+            self.trunks = nn.ModuleDict({k: _trunk(dim, hidden, dropout) for k in HEADS})
+        else:
+            self.trunk = _trunk(dim, hidden, dropout)
         self.heads = nn.ModuleDict({k: nn.Linear(width, n) for k, n in HEADS.items()})
         self.dim = dim
         self.hidden = tuple(int(h) for h in hidden)
+        self.per_head = per_head
 
     def forward(self, g: torch.Tensor) -> dict[str, torch.Tensor]:
+        if self.per_head:
+            return {k: head(self.trunks[k](g)) for k, head in self.heads.items()}
         z = self.trunk(g)
         return {k: head(z) for k, head in self.heads.items()}
+
+    def head_parameters(self, head: str) -> list[str]:
+        """The state-dict keys that only ``head`` uses (its trunk and read-out; per_head only)."""
+        return [k for k in self.state_dict()
+                if k.startswith((f"trunks.{head}.", f"heads.{head}."))]
 
 
 def loss_terms(out: dict[str, torch.Tensor], roi: torch.Tensor, conf: torch.Tensor,

@@ -73,31 +73,54 @@ TEMPLATES: tuple[str, ...] = (
     "{conf}",
     "{conf} {verb} {pos}: {count} {colour} {noun} in a {word} region, {pct}.",
     "I think {count} {colour} {noun} are {pos}; {verb} that {word} patch of {pct}. {conf}",
+    "{verb} {pos}, {count} {colour} {noun}, {word} area, {pct}, {conf_short}.",
+    "We need {count} {colour} {noun} found. Try {pos}, a {word} region ({pct}). {conf}",
+    "{count} {colour} {noun}, {pos}. {word} area, {pct}. {conf}",
+    "Can you {verb} {pos}? There should be {count} {colour} {noun} in a {word} area of {pct}. "
+    "{conf}",
+    "Reports say {pos} holds {count} {colour} {noun}; the zone is {word} ({pct}), and "
+    "{conf_short}.",
+    "Make your way {pos} and look for {count} {colour} {noun} over a {word} area, {pct}. {conf}",
+    "Target: {colour} {noun}, {count} of them. Where: {pos}, {word}, {pct}. {conf}",
+    "Expect {count} {colour} {noun} {pos}, {conf_short}; it is a {word} area, {pct}.",
+    "{verb} the area {pos} ({word}, {pct}) for {count} {colour} {noun}. {conf}",
+    "Last seen {pos}: {count} {colour} {noun}, in a {word} stretch of {pct}. {conf}",
+    "Start {pos}. {count} {colour} {noun} are in a {word} zone there, {pct}; {conf_short}.",
+    "Objective is {count} {colour} {noun} {pos}, {word} region, {pct}. {conf}",
 )
 
 _COLOUR_WORDS: dict[str, tuple[str, ...]] = {
     "red": ("red", "crimson", "scarlet", "ruby-red", "bright red", "cherry-red", "reddish",
-            "brick-red", "blood-red", "rose-red", "tomato-red", "fire-engine red"),
+            "brick-red", "blood-red", "rose-red", "tomato-red", "fire-engine red", "cherry",
+            "vermilion", "maroon", "carmine", "red-coloured", "wine-red"),
     "blue": ("blue", "navy", "azure", "sky-blue", "cobalt", "deep blue", "bluish", "royal blue",
-             "ocean-blue", "steel-blue", "indigo", "baby blue"),
+             "ocean-blue", "steel-blue", "indigo", "baby blue", "navy-blue",
+             "cornflower-blue", "blue-coloured", "light blue", "dark blue"),
     "green": ("green", "emerald", "lime-green", "olive-green", "jade", "bright green",
-              "greenish", "forest-green", "grass-green", "mint-green", "leaf-green", "sea-green"),
+              "greenish", "forest-green", "grass-green", "mint-green", "leaf-green", "sea-green",
+              "olive", "green-coloured", "dark green", "light green", "moss-green"),
     "yellow": ("yellow", "golden", "lemon-yellow", "canary-yellow", "mustard", "bright yellow",
                "yellowish", "sunflower-yellow", "butter-yellow", "amber", "gold",
-               "banana-yellow"),
+               "banana-yellow", "lemon", "yellow-coloured", "pale yellow",
+               "dark yellow", "saffron"),
     "purple": ("purple", "violet", "lilac", "plum", "lavender", "deep purple", "purplish", "mauve",
-               "amethyst", "grape-coloured", "magenta", "orchid"),
+               "amethyst", "grape-coloured", "magenta", "orchid", "purple-coloured",
+               "dark purple", "light purple", "aubergine", "heather", "mulberry"),
 }
 _COUNT_WORDS: dict[int, tuple[str, ...]] = {
-    1: ("one", "1", "a single", "exactly one", "a lone",  "just one", "only one", "one single"),
+    1: ("one", "1", "a single", "exactly one", "a lone", "just one", "only one", "one single",
+        "a solitary", "1 single", "one lone", "precisely one"),
     2: ("two", "2", "a pair of", "exactly two", "a couple of", "two separate", "a duo of",
-        "two distinct"),
+        "two distinct", "twin", "2 separate", "both of the two", "precisely two"),
     3: ("three", "3", "a trio of", "exactly three", "three separate", "a set of three",
-        "three distinct", "a triple of"),
+        "three distinct", "a triple of", "3 separate", "precisely three", "a group of three",
+        "three individual"),
     4: ("four", "4", "exactly four", "a group of four", "four separate", "a set of four",
-        "four distinct", "a quad of"),
+        "four distinct", "a quad of", "4 separate", "precisely four", "a foursome of",
+        "four individual"),
     5: ("five", "5", "exactly five", "a group of five", "five separate", "a set of five",
-        "five distinct", "a quintet of"),
+        "five distinct", "a quintet of", "5 separate", "precisely five", "a handful of five",
+        "five individual"),
 }
 _SIZE_WORDS: dict[str, tuple[str, ...]] = {
     "tiny": ("tiny", "very small", "minuscule", "pinpoint", "really tiny", "microscopic",
@@ -118,35 +141,81 @@ _CONF_WORDS: dict[str, tuple[str, ...]] = {
             "Take this with a grain of salt.", "I have serious doubts about this.",
             "My confidence here is low.", "This is only a hunch.", "Do not rely on this too much.",
             "The information is shaky.", "I am quite unsure.", "It is a long shot.",
-            "The source is not trustworthy.", "Honestly, I am doubtful."),
+            "The source is not trustworthy.", "Honestly, I am doubtful.", "It is unconfirmed.",
+            "The report is weak.", "Chances are slim.", "I doubt it, but check anyway.",
+            "This could well be wrong.", "Not very likely, but possible.",
+            "I have little faith in this.", "The lead is thin.", "I am guessing here."),
     "moderate": ("I am moderately confident.", "I am fairly sure of this.",
                  "Confidence is moderate.", "This is probably right.",
                  "The intel is reasonably reliable.", "I am somewhat confident.",
-                 "It is a decent lead, not a certainty.",
-                 "My confidence is medium.", "This is a fair bet.", "I am reasonably sure.",
-                 "The lead is plausible.", "I would say it is more likely than not.",
-                 "Confidence is middling.", "The report is partly reliable.",
-                 "I am neither sure nor unsure."),
+                 "It is a decent lead, not a certainty.", "My confidence is medium.",
+                 "This is a fair bet.", "I am reasonably sure.", "The lead is plausible.",
+                 "I would say it is more likely than not.", "Confidence is middling.",
+                 "The report is partly reliable.", "I am neither sure nor unsure.",
+                 "It is likely, not certain.", "Probably, but verify it.", "The odds are decent.",
+                 "It is a reasonable guess.", "I am pretty sure, not certain.",
+                 "There is a good chance.", "Somewhat reliable intel.",
+                 "The report is probably accurate.", "I am quite sure, not fully.",
+                 "Likely true, with some doubt."),
     "high": ("I am highly confident.", "I am certain of this.", "Confidence is high.",
-             "This intel is solid.", "You can trust this completely.",
-             "I am absolutely sure.", "There is no doubt about it.",
-             "My confidence is very high.", "This is confirmed.", "I am completely sure.",
-             "The information is reliable.", "I would bet everything on it.",
-             "We know this for a fact.", "The report is verified.",
-             "I have total confidence in this."),
+             "This intel is solid.", "You can trust this completely.", "I am absolutely sure.",
+             "There is no doubt about it.", "My confidence is very high.", "This is confirmed.",
+             "I am completely sure.", "The information is reliable.",
+             "I would bet everything on it.", "We know this for a fact.", "The report is verified.",
+             "I have total confidence in this.", "This is certain.", "This is guaranteed.",
+             "The sighting is confirmed.", "There is no question about it.", "Completely certain.",
+             "I am entirely confident."),
 }
+#: Confidence as a clause inside a sentence ({conf_short}).
+_CONF_SHORT: dict[str, tuple[str, ...]] = {
+    "low": ("I am not confident", "this is only a rough idea", "I doubt it",
+            "the source is shaky", "it is unreliable", "it may be a false alarm",
+            "take it with caution", "not very reliable", "I have my doubts",
+            "it is a long shot"),
+    "moderate": ("I am fairly sure", "confidence is moderate", "it is probably right",
+                 "I am reasonably confident", "the intel is decent",
+                 "more likely than not", "a fair bet", "somewhat confident",
+                 "I am moderately sure", "the odds are decent"),
+    "high": ("I am completely certain", "confidence is high", "it is verified",
+             "there is no doubt about it", "I am absolutely sure", "the intel is solid",
+             "we know it for a fact", "it is guaranteed", "I am fully confident",
+             "the sighting is confirmed"),
+}
+#: Addresses put before a sentence ("Recon team, ...").
+ROLES: tuple[str, ...] = ("Team", "Robots", "Search team", "Scouts", "Listen up", "Crew",
+                          "Search party", "Rover two", "Squad", "Field team", "Charlie unit",
+                          "Attention all robots", "Delta group", "Rover one", "Patrol",
+                          "Hey robots", "Fleet", "Swarm", "Ground team", "Units two and three")
+#: Unrelated clauses appended after a sentence.
+CLAUSES: tuple[str, ...] = ("Move carefully.", "Time is short.", "Do not collide with each other.",
+                            "Mind the walls.", "Keep the formation loose.",
+                            "Send updates every minute.", "Over.", "Thanks.",
+                            "Go as quickly as you can.", "Stay clear of the doorway.",
+                            "Check your sensors first.", "Good luck.", "Out.",
+                            "Log everything you see.", "Keep your speed down.",
+                            "Ignore the grey furniture.", "Conserve power where you can.",
+                            "Stay out of each other's way.", "Then wait for orders.",
+                            "Let me know what you find.")
+
 VERBS: tuple[str, ...] = ("search", "explore", "scout", "sweep", "comb", "check", "inspect",
-                          "survey", "scour", "patrol")
+                          "survey", "scour", "patrol", "scan", "examine", "look over",
+                          "go through", "canvass", "investigate")
 #: Target nouns (singular, plural).
 NOUNS: tuple[tuple[str, str], ...] = (("target", "targets"), ("object", "objects"),
                                       ("item", "items"), ("beacon", "beacons"),
                                       ("marker", "markers"), ("box", "boxes"),
-                                      ("crate", "crates"), ("token", "tokens"))
+                                      ("crate", "crates"), ("token", "tokens"),
+                                      ("package", "packages"), ("cube", "cubes"),
+                                      ("block", "blocks"), ("thing", "things"),
+                                      ("canister", "canisters"), ("sample", "samples"))
 #: Percent phrasings ({p}: percent of the map; {c}: cells of 100).
 PERCENTS: tuple[str, ...] = ("about {p}% of the map", "roughly {p} percent of the area",
                              "around {p}% of the environment", "close to {p} per cent of the "
                              "field", "{c} of the 100 grid cells", "approximately {p}% of the "
-                             "arena", "some {p}% of the whole map")
+                             "arena", "some {p}% of the whole map", "{p}% of the map",
+                             "about {c} cells", "{p} percent of the space", "nearly {p}% of "
+                             "the room", "{c} cells out of 100", "around {p} per cent of the "
+                             "grid", "roughly {c} grid squares", "{p}% of the total area")
 
 # -- position phrasings --------------------------------------------------------------------
 # Direction words of each side (index 0 top/north, 1 bottom/south, 2 left/west, 3 right/east).
@@ -161,39 +230,65 @@ _REL = ("above the middle", "below the middle", "left of centre", "right of cent
 POSITIONS: dict[str, tuple[str, ...]] = {
     "corner": ("in the {vg}-{hg} corner", "in the {vc}-{hc} corner", "in the far {vc}-{hc}",
                "tucked into the {vg}-{hg} corner", "right in the {vu}-{hu} corner of the map",
-               "where the {vg} and {hg} edges meet", "in the extreme {vc}-{hc} corner"),
+               "where the {vg} and {hg} edges meet", "in the extreme {vc}-{hc} corner",
+               "in the {vg} {hg}-hand corner", "at the {vc}-{hc} corner of the map",
+               "in the {vu}-{hu} corner", "in the {vc}{hc} corner", "deep in the {vc}-{hc} corner",
+               "in the {vg} {hg} corner, against both walls"),
     "quadrant": ("in the {vc}-{hc}", "in the {vu}-{hu} quadrant", "in the {vg}-{hg} area, away "
                  "from the walls", "in the {vc}-{hc} part of the map, short of the corner",
                  "{vc}-{hc} of the centre", "in the {vc}-{hc} quadrant, not at the edges",
-                 "inside the {vu}-{hu} quarter, off the walls"),
+                 "inside the {vu}-{hu} quarter, off the walls", "in the {vu} {hu} quadrant",
+                 "somewhere {vc}-{hc}, between the centre and the corner",
+                 "in the {vc}{hc} quarter", "in the {vg}-{hg} quadrant, inset from the walls",
+                 "in the {vu}-{hu} part of the map, not near the walls"),
     "edge": ("along the middle of the {eg} edge", "at the centre of the {ea} edge",
              "on the {ea} boundary, halfway along", "against the {eg} wall, midway along",
              "at the midpoint of the {ea} border", "in the {ec}, right by the wall, centred",
-             "hugging the {eg} edge at its middle"),
+             "hugging the {eg} edge at its middle", "in the middle of the {eg} edge",
+             "on the {ec} side, centred", "at the {ea} wall's midpoint",
+             "halfway along the {eg} side", "centred on the {ea} edge"),
     "inner": ("just {ec} of the centre", "slightly {er} of the map", "in the {ec}-central part",
               "a little off-centre towards the {ec}", "near the middle, nudged {ec}",
-              "a step {ec} of the map's centre", "close to the centre, on its {ea} side"),
+              "a step {ec} of the map's centre", "close to the centre, on its {ea} side",
+              "a bit {ec} of the middle", "slightly off the centre to the {ec}", "just {er}",
+              "near the centre, a little {ec}", "somewhat {ec} of the centre"),
     "centre": ("in the centre of the map", "in the middle of the map", "at the heart of the map",
                "right in the middle", "around the central area", "dead centre",
-               "in the very middle of the environment"),
+               "in the very middle of the environment", "in the centre",
+               "at the centre of the environment", "in the central part of the map",
+               "smack in the middle", "around the middle of the area", "at the map's centre"),
     "edge_side": ("along the {eg} edge, {sr}", "near the {ea} edge, towards the {sc}",
                   "by the {ea} wall, on its {sc} half", "hugging the {ea} edge, {sc} of its "
                   "midpoint", "on the {eg} border, off to the {sc}",
-                  "against the {eg} wall, {sr}", "at the {ea} boundary, leaning {sc}"),
-    "axes": ("{vp} and {hp}", "{hp}, {vp}", "{vp}, {hp}", "at a spot {vp} and {hp}"),
+                  "against the {eg} wall, {sr}", "at the {ea} boundary, leaning {sc}",
+                  "on the {eg} edge, towards the {sc}", "along the {ea} wall, {sc} side",
+                  "by the {eg} side, nearer the {sc}", "at the {eg} edge, {sc} of centre",
+                  "close to the {ea} border, {sr}"),
+    "axes": ("{vp} and {hp}", "{hp}, {vp}", "{vp}, {hp}", "at a spot {vp} and {hp}",
+             "somewhere {vp} and {hp}", "{hp} and {vp}", "in a place {hp}, {vp}"),
 }
 #: Two-axis phrases of each bin (0-4) of the vertical and horizontal axes ("axes" form).
 _AXIS_PHRASES: dict[str, tuple[tuple[str, ...], ...]] = {
-    "v": (("at the very top", "right at the top edge", "flush with the northern edge"),
-          ("in the upper part", "towards the top", "in the northern band"),
-          ("halfway down", "at mid-height", "level with the centre"),
-          ("in the lower part", "towards the bottom", "in the southern band"),
-          ("at the very bottom", "right at the bottom edge", "flush with the southern edge")),
-    "h": (("at the far left", "right against the left edge", "at the western extreme"),
-          ("left of centre", "towards the left", "in the western band"),
-          ("halfway across", "at mid-width", "centred left to right"),
-          ("right of centre", "towards the right", "in the eastern band"),
-          ("at the far right", "right against the right edge", "at the eastern extreme")),
+    "v": (("at the very top", "right at the top edge", "flush with the northern edge",
+           "along the top row", "at the northern edge"),
+          ("in the upper part", "towards the top", "in the northern band",
+           "in the top half, off the edge", "a little below the top"),
+          ("halfway down", "at mid-height", "level with the centre", "at middle height",
+           "vertically centred"),
+          ("in the lower part", "towards the bottom", "in the southern band",
+           "in the bottom half, off the edge", "a little above the bottom"),
+          ("at the very bottom", "right at the bottom edge", "flush with the southern edge",
+           "along the bottom row", "at the southern edge")),
+    "h": (("at the far left", "right against the left edge", "at the western extreme",
+           "along the left column", "at the western edge"),
+          ("left of centre", "towards the left", "in the western band",
+           "in the left half, off the wall", "a little right of the left wall"),
+          ("halfway across", "at mid-width", "centred left to right", "horizontally centred",
+           "midway across"),
+          ("right of centre", "towards the right", "in the eastern band",
+           "in the right half, off the wall", "a little left of the right wall"),
+          ("at the far right", "right against the right edge", "at the eastern extreme",
+           "along the right column", "at the eastern edge")),
 }
 
 
@@ -249,6 +344,8 @@ def _lists() -> dict[str, tuple[str, ...]]:
     lists.update({f"count:{n}": w for n, w in _COUNT_WORDS.items()})
     lists.update({f"size:{s}": w for s, w in _SIZE_WORDS.items()})
     lists.update({f"confidence:{q}": w for q, w in _CONF_WORDS.items()})
+    lists.update({f"confshort:{q}": w for q, w in _CONF_SHORT.items()})
+    lists.update(role=ROLES, clause=CLAUSES)
     lists.update({f"position:{f}": p for f, p in POSITIONS.items()})
     for axis, bins in _AXIS_PHRASES.items():
         lists.update({f"axis:{axis}{b}": p for b, p in enumerate(bins)})
@@ -271,6 +368,15 @@ def make_split(seed: int = 0, heldout: float = 0.3) -> ExploreSplit:
     if short:
         raise DistillError(f"lexicon list {short[0]!r} needs two entries to be split")
     return cut_lists(LEXICON, seed, heldout, salt="explore-split")
+
+
+def validation_split(cut: ExploreSplit, fraction: float = 0.3) -> ExploreSplit:
+    """Cut the *training* part of ``cut`` again (salted apart): its ``train`` part is what a
+    model trains on, its ``heldout`` part the validation lexicon, held out from that training
+    part by template and lexicon like the test split, and sharing nothing with the test split
+    (whose lists ``cut.heldout`` stay as they are). Settings are chosen on it, never on the test
+    split."""
+    return cut_lists(cut.train, cut.seed, fraction, salt="explore-validation")
 
 
 @dataclass(frozen=True)
@@ -327,11 +433,24 @@ def describe(label: ExploreLabel, rng: random.Random,
              "word": pick(f"size:{label.size}"),
              "pct": pick("percent").format(p=label.percent, c=label.cells),
              "conf": pick(f"confidence:{label.confidence}")}
-    text = template.format(**fills)
+    if "{conf_short}" in template:
+        fills["conf_short"] = pick(f"confshort:{label.confidence}")
+    # the confidence phrasings go in after the singular rewrite (it is not theirs to change)
+    conf = {"conf": fills["conf"], "conf_short": fills.get("conf_short", "")}
+    text = template.format(**{**fills, "conf": "\x01", "conf_short": "\x02"})
     if label.count == 1:
         for a, b in (("; they are", "; it is"), (", they are", ", it is"),
                      (" are hidden", " is hidden"), (" are ", " is "), (" lie ", " lies ")):
             text = text.replace(a, b)
+        text = re.sub(r"\b([Yy]ou) is\b", r"\1 are", text)
+    text = text.replace("\x01", conf["conf"]).replace("\x02", conf["conf_short"])
+    role = pick("role") if rng.random() < 0.5 else ""
+    clause = pick("clause") if rng.random() < 0.4 else ""
+    if role:
+        keep = re.match(r"I\b", text) is not None
+        text = f"{role}, {text if keep else text[:1].lower() + text[1:]}"
+    if clause:
+        text = f"{text} {clause}"
     text = re.sub(r"\b([Aa]) (?=[aeiou])", r"\1n ", text)
     text = re.sub(r"\s+", " ", text).strip()
     text = re.sub(r"(^|[.!?] )([a-z])", lambda m: m.group(1) + m.group(2).upper(), text)
@@ -339,14 +458,18 @@ def describe(label: ExploreLabel, rng: random.Random,
 
 
 def generate(n: int, split: str = "train", seed: int = 0, cut: ExploreSplit | None = None,
-             max_tries: int = 20) -> list[ExploreSentence]:
-    """``n`` sentence-label pairs of ``split`` (fresh labels each, from a seed stream of their
-    own per split), deterministic in (n, split, seed, cut)."""
+             max_tries: int = 20, name: str | None = None) -> list[ExploreSentence]:
+    """``n`` sentence-label pairs from the ``split`` part of ``cut`` (fresh labels each, from a
+    seed stream of their own per split), deterministic in (n, split, seed, cut, name).
+    ``name``: the records' ``split`` field (default ``split``; ``"val"`` for the validation
+    part of a :func:`validation_split`, whose labels then come from a stream of their own)."""
     if n < 0:
         raise DistillError("the number of sentences cannot be negative")
     cut = cut or make_split(seed)
     lex = cut.part(split)
-    rng = random.Random(_h("explore-generate", seed, cut.seed, split))
+    name = name or split
+    rng = random.Random(_h("explore-generate", seed, cut.seed, split) if name == split
+                        else _h("explore-generate", seed, cut.seed, split, name))
     seen = Dedupe()
     out: list[ExploreSentence] = []
     tries = 0
@@ -355,16 +478,23 @@ def generate(n: int, split: str = "train", seed: int = 0, cut: ExploreSplit | No
         lab = sample_label(rng)
         text, template, used = describe(lab, rng, lex)
         if seen.add(text):
-            out.append(ExploreSentence(text, TASK, lab.key, split, GENERATOR, seed, template,
+            out.append(ExploreSentence(text, TASK, lab.key, name, GENERATOR, seed, template,
                                        lab.to_dict(), used))
     return out
 
 
-def generate_dataset(n: int, n_heldout: int, seed: int = 0,
-                     heldout: float = 0.3) -> list[ExploreSentence]:
-    """``n`` training and ``n_heldout`` held-out pairs (module docstring)."""
+def generate_dataset(n: int, n_heldout: int, seed: int = 0, heldout: float = 0.3,
+                     n_val: int = 0, val: float = 0.3) -> list[ExploreSentence]:
+    """``n`` training and ``n_heldout`` held-out (test) pairs (module docstring); with ``n_val``
+    also that many ``"val"`` pairs from a :func:`validation_split` of the training lists, the
+    training pairs then drawn from its training part only."""
     cut = make_split(seed, heldout)
-    return generate(n, "train", seed, cut) + generate(n_heldout, "heldout", seed, cut)
+    test = generate(n_heldout, "heldout", seed, cut)
+    if not n_val:
+        return generate(n, "train", seed, cut) + test
+    vcut = validation_split(cut, val)
+    return (generate(n, "train", seed, vcut) + generate(n_val, "heldout", seed, vcut, name="val")
+            + test)
 
 
 def write_jsonl(records: Iterable[ExploreSentence], path: str | Path) -> int:
@@ -407,4 +537,4 @@ def load_jsonl(path: str | Path) -> list[ExploreSentence]:
 
 __all__ = ["COLOURS", "CONFIDENCES", "COUNTS", "SIZE_LABELS", "ExploreSentence", "ExploreSplit",
            "describe", "generate", "generate_dataset", "load_jsonl", "make_split",
-           "position_form", "write_jsonl"]
+           "position_form", "validation_split", "write_jsonl"]

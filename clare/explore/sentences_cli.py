@@ -1,7 +1,9 @@
 """``clare sentences --explore N -o OUT.jsonl``: exploration labels in the sentence engine.
 
-N training and ``--heldout-n`` held-out pairs from the offline generator
-(:mod:`clare.explore.describe`, held out by template and lexicon), and with ``--llm K`` K more
+N training and ``--heldout-n`` held-out (test) pairs from the offline generator
+(:mod:`clare.explore.describe`, held out by template and lexicon), with ``--val-n M`` also M
+validation pairs (split ``val``) from a validation cut of the training lists (the training
+pairs then use the rest of those lists only), and with ``--llm K`` K more
 training pairs through the LLM route (:mod:`clare.explore.prompt`; ``--backend openai|replay``),
 whose label images go to ``OUT.images/``. Exit 0, or 1 when fewer pairs than asked were made
 (what was made is written), 2 on bad usage.
@@ -29,11 +31,13 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if not out.parent.is_dir():
         raise UsageError(f"no such directory: {out.parent}")
-    cut = describe.make_split(args.seed, args.heldout_fraction)
-    records = describe.generate(args.explore, "train", args.seed, cut)
-    records += describe.generate(args.heldout_n, "heldout", args.seed, cut)
+    val_n = getattr(args, "val_n", 0)
+    if val_n < 0:
+        raise UsageError("--val-n cannot be negative")
+    records = describe.generate_dataset(args.explore, args.heldout_n, args.seed,
+                                        args.heldout_fraction, n_val=val_n)
     short = {}
-    for split, want in (("train", args.explore), ("heldout", args.heldout_n)):
+    for split, want in (("train", args.explore), ("val", val_n), ("heldout", args.heldout_n)):
         got = sum(r.split == split for r in records)
         if got < want:
             short[split] = want - got
@@ -60,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
     n = describe.write_jsonl(records, out)
     summary = {"ok": not short, "output": str(out), "sentences": n,
                "train": sum(r.split == "train" for r in records),
+               "val": sum(r.split == "val" for r in records),
                "heldout": sum(r.split == "heldout" for r in records),
                "llm": 0 if llm is None else len(llm.sentences),
                "llm_dropped": None if llm is None else llm.dropped, "short": short}
@@ -67,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=1))
     else:
         print(f"wrote {out}: {n} exploration pairs ({summary['train']} train, "
-              f"{summary['heldout']} held out, {summary['llm']} via the LLM)")
+              f"{summary['val']} validation, {summary['heldout']} held out, "
+              f"{summary['llm']} via the LLM)")
         for k, v in short.items():
             print(f"short: {k}: {v} fewer than asked", file=sys.stderr)
     return 0 if not short else 1

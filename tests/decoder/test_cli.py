@@ -62,6 +62,7 @@ def test_show_prints_heads_and_draws_png(files, tmp_path, capsys):
     (["decoder", "train", "missing.jsonl", "-o", "m"], 2, "no such data file"),
     (["decoder", "train", "{data}", "-o", "m", "--hidden", "12,x"], 2, "expected sizes"),
     (["decoder", "train", "{data}", "-o", "m", "--epochs", "0"], 2, "--epochs"),
+    (["decoder", "train", "{data}", "-o", "m", "--patience", "-1"], 2, "--patience"),
     (["decoder", "train", "{data}", "-o", "/no/such/dir/m"], 2, "no such directory"),
     (["decoder", "train", "{bad}", "-o", "{tmp}/m"], 1, "bad.jsonl:1:1"),
     (["decoder", "eval", "{tmp}/none", "{data}"], 2, "no such decoder"),
@@ -88,3 +89,21 @@ def test_bad_input_gets_a_clear_error_and_exit_code(files, tmp_path, capsys, arg
     assert rc == code
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
+
+
+def test_train_with_a_validation_split_stops_on_it_and_scores_both(tmp_path, capsys):
+    data = tmp_path / "pairs.jsonl"
+    describe.write_jsonl(describe.generate_dataset(120, 30, seed=0, n_val=30), data)
+    args = ["decoder", "train", str(data), "-o", str(tmp_path / "m"), "--encoder", "hash-64",
+            "--epochs", "4", "--hidden", "16", "--patience", "2",
+            "--cache-dir", str(tmp_path / "cache"), "--json"]
+    assert main(args) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["val_pairs"] == 30 and out["heldout_pairs"] == 30 and out["train_pairs"] == 120
+    meta = json.loads((tmp_path / "m.json").read_text())
+    assert set(meta["scores"]) == {"val", "val_baseline", "heldout", "baseline"}
+    assert len(meta["history"]["val"]) == len(meta["history"]["test"]) == out["epochs"]
+    assert meta["config"]["patience"] == 2
+    assert main(["decoder", "eval", str(tmp_path / "m"), str(data), "--split", "val",
+                 "--cache-dir", str(tmp_path / "cache"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["n"] == 30

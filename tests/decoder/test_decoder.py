@@ -132,3 +132,41 @@ def test_config_rejects_bad_values():
             DecoderConfig(**kw)
     assert DecoderConfig.from_dict(DecoderConfig(hidden=(256, 256)).to_dict()).hidden == \
         (256, 256)
+
+
+def test_early_stopping_keeps_the_best_validation_epoch():
+    tr, va, te = synthetic(120, seed=0), synthetic(60, seed=5), synthetic(60, seed=6)
+    # noise as validation targets: the validation loss soon rises, training stops early
+    va = data.Pairs(va.texts, va.embeddings, te.targets)
+    cfg = DecoderConfig(hidden=(64,), lr=1e-2, epochs=200, batch_size=32, patience=5)
+    model, hist = train.train(cfg, tr, va, test=te)
+    assert len(hist.train) < 200 and len(hist.test) == len(hist.val) == len(hist.train)
+    assert hist.best_epoch == int(np.argmin(hist.val))
+    assert len(hist.train) - 1 - hist.best_epoch == 5
+    assert train.evaluate_loss(model, va, cfg)[0] == pytest.approx(min(hist.val), rel=1e-5)
+
+
+def test_per_head_trunks_keep_each_head_at_its_own_best_validation_epoch():
+    tr, va, te = synthetic(120, seed=0), synthetic(60, seed=5), synthetic(60, seed=6)
+    va = data.Pairs(va.texts, va.embeddings, te.targets)
+    cfg = DecoderConfig(hidden=(32,), lr=1e-2, epochs=200, batch_size=32, patience=5,
+                        per_head=True)
+    model, hist = train.train(cfg, tr, va)
+    assert len(hist.train) < 200 and set(model.trunks) == {"roi", "confidence", "colour",
+                                                            "count"}
+    terms = train.evaluate_loss(model, va, cfg)[1]
+    for t in ("spat", "conf", "color", "num"):
+        assert terms[t] == pytest.approx(min(e[t] for e in hist.val_terms), rel=1e-5), t
+    best = {t: int(np.argmin([e[t] for e in hist.val_terms])) for t in terms}
+    assert len(set(best.values())) > 1 and hist.best_epoch == max(best.values())
+
+
+def test_per_head_model_round_trips(tmp_path):
+    tr = synthetic(60, seed=0)
+    cfg = DecoderConfig(hidden=(8,), epochs=2, per_head=True)
+    model, _ = train.train(cfg, tr)
+    io.save(model, tmp_path / "p", {"encoder": "x", "config": cfg.to_dict()})
+    back, _ = io.load(tmp_path / "p")
+    assert back.per_head
+    a = predict.probabilities(model, tr.embeddings)["roi"]
+    assert np.allclose(a, predict.probabilities(back, tr.embeddings)["roi"])

@@ -67,3 +67,23 @@ def test_default_encoder_is_minilm_offline(tmp_path):
     np.testing.assert_allclose(np.linalg.norm(e, axis=1), 1.0, rtol=1e-5)
     # semantics: the two capture-the-flag orders are closer to each other than to the switch
     assert e[0] @ e[1] > e[0] @ e[2]
+
+
+def test_character_hashing_relates_words_that_share_a_stem():
+    words = ["reddish", "red", "green"]
+    plain = get_encoder("hash-4096", cache=False).encode(words)
+    chars = get_encoder("chash-4096", cache=False).encode(words)
+    assert get_encoder("chash-16", cache=False).id == "chash-16"
+    assert abs(float(plain[0] @ plain[1])) < 1e-6  # no shared word, no shared feature
+    assert float(chars[0] @ chars[1]) > 0.2 > abs(float(chars[0] @ chars[2]))
+
+
+def test_a_plus_joins_encoders_side_by_side(tmp_path):
+    enc = get_encoder("hash-16+chash-8", cache_dir=tmp_path)
+    assert enc.id == "hash-16+chash-8" and enc.dim == 24
+    out = enc.encode(["go north", "go south"])
+    assert out.shape == (2, 24)
+    np.testing.assert_array_equal(out[:, :16], HashingEncoder(16).encode(["go north",
+                                                                           "go south"]))
+    np.testing.assert_array_equal(out[:, 16:], HashingEncoder(8, chars=True).encode(
+        ["go north", "go south"]))

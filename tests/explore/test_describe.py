@@ -58,11 +58,12 @@ def test_every_position_form_is_used_and_each_phrase_names_its_side(data):
 
 
 def test_sentences_state_the_labels_percent_colour_and_confidence_family(data):
-    conf = {q: set(describe._CONF_WORDS[q]) for q in describe._CONF_WORDS}
+    conf = {q: set(describe._CONF_WORDS[q]) | set(describe._CONF_SHORT[q])
+            for q in describe._CONF_WORDS}
     for r in data[:200]:
         lab = r.explore_label
         assert f"{lab.percent}" in r.text
-        assert any(c in r.text for c in conf[lab.confidence])
+        assert any(c.lower() in r.text.lower() for c in conf[lab.confidence]), r.text
         colour_words = describe._COLOUR_WORDS[lab.colour]
         assert any(w in r.text for w in colour_words), r.text
 
@@ -102,3 +103,34 @@ def test_load_jsonl_names_the_bad_line(tmp_path, data):
         describe.load_jsonl(path)
     with pytest.raises(DistillError, match="cannot read"):
         describe.load_jsonl(tmp_path / "missing.jsonl")
+
+
+def test_validation_split_is_held_out_from_training_and_leaves_the_test_split_alone():
+    recs = describe.generate_dataset(400, 100, seed=0, n_val=100)
+    assert [sum(r.split == s for r in recs) for s in ("train", "val", "heldout")] == [400, 100,
+                                                                                      100]
+    used = {s: set() for s in ("train", "val", "heldout")}
+    templates = {s: set() for s in used}
+    for r in recs:
+        used[r.split].update(r.lexicon)
+        templates[r.split].add(r.template.split("/")[0])
+    for a, b in (("train", "val"), ("train", "heldout"), ("val", "heldout")):
+        assert not used[a] & used[b], (a, b)
+        assert not templates[a] & templates[b], (a, b)
+    plain = describe.generate_dataset(0, 100, seed=0)
+    assert [r.text for r in recs if r.split == "heldout"] == [r.text for r in plain]
+    vcut = describe.validation_split(make_split(0))
+    assert set(vcut.train["template"]) | set(vcut.heldout["template"]) == set(
+        make_split(0).train["template"])
+
+
+def test_role_addresses_and_unrelated_clauses_are_added_from_the_lists(data):
+    roles = set(describe.ROLES) | set(describe.CLAUSES)
+    with_role = [r for r in data if any(x.startswith(("role=", "clause=")) for x in r.lexicon)]
+    assert 0.3 * len(data) < len(with_role) < 0.95 * len(data)
+    for r in with_role:
+        for x in r.lexicon:
+            if x.startswith(("role=", "clause=")):
+                word = x.split("=", 1)[1]
+                assert word in roles and word in r.text, r.text
+    assert not any(" you is " in f" {r.text.lower()} " for r in data)
