@@ -35,7 +35,8 @@ def _one(job: dict) -> dict:
     tr, ho = data.split_records(records)
     enc = get_encoder(job["encoder"])
     P, H = data.make_pairs(tr, enc), data.make_pairs(ho, enc)
-    cfg = DecoderConfig(hidden=tuple(job["hidden"]), epochs=job["epochs"], seed=job["seed"])
+    cfg = DecoderConfig.thesis(hidden=tuple(job["hidden"]), epochs=job["epochs"],
+                               seed=job["seed"], encoder=job["encoder"])
     model, hist = train.train(cfg, P, H)
     out = {**job, "encoder_id": enc.id, "seconds": hist.seconds, "val": list(hist.val),
            "train": list(hist.train), "val_terms_last": hist.val_terms[-1],

@@ -43,8 +43,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     t.add_argument("data", metavar="DATA.jsonl", help="pairs from clare sentences --explore")
     t.add_argument("-o", "--output", required=True, metavar="MODEL",
                    help="writes MODEL.safetensors and MODEL.json")
-    t.add_argument("--encoder", default=None, help="sentence encoder (default all-MiniLM-L6-v2)")
     d = DecoderConfig()
+    t.add_argument("--encoder", default=d.encoder,
+                   help=f"sentence encoder, A+B side by side (default {d.encoder}; thesis: "
+                        "all-MiniLM-L6-v2)")
     t.add_argument("--hidden", type=_hidden, default=d.hidden, metavar="H,H",
                    help=f"hidden layer sizes (default {','.join(map(str, d.hidden))}; thesis: "
                         "128 / 128,128 / 256,256)")
@@ -135,7 +137,8 @@ def _train(args: argparse.Namespace) -> int:
                         epochs=args.epochs, a_spat=args.weights[0], b_conf=args.weights[1],
                         c_color=args.weights[2], d_num=args.weights[3], seed=args.seed,
                         dropout=args.dropout, weight_decay=args.weight_decay,
-                        patience=args.patience, per_head=args.per_head)
+                        patience=args.patience, per_head=args.per_head,
+                        encoder=args.encoder)
     enc = _encoder(args.encoder, args.cache_dir)
     train_pairs = data.make_pairs(tr, enc)
     held_pairs = data.make_pairs(ho, enc) if ho else None
@@ -151,10 +154,9 @@ def _train(args: argparse.Namespace) -> int:
             bar.update(1)
             bar.set_postfix(loss=f"{loss:.3f}", val="-" if val is None else f"{val:.3f}")
 
-    if val_pairs is None:  # the held-out split is only measured, never used to stop
-        model, hist = train.train(cfg, train_pairs, held_pairs, progress=tick)
-    else:
-        model, hist = train.train(cfg, train_pairs, val_pairs, progress=tick, test=held_pairs)
+    # the held-out split is only measured, never used to stop: without a validation split
+    # the model is the last epoch's
+    model, hist = train.train(cfg, train_pairs, val_pairs, progress=tick, test=held_pairs)
     if bar is not None:
         bar.close()
     base = metrics.fit_baseline(train_pairs.targets)

@@ -25,28 +25,42 @@ from clare.explore.labels import COLOURS, CONFIDENCES, COUNTS, GRID
 
 @dataclass(frozen=True)
 class DecoderConfig:
-    """D_phi's layout and training settings (thesis 3.5.1 defaults)."""
+    """D_phi's encoder, layout and training settings: the defaults chosen on a validation split
+    carved from the training lexicon (docs/benchmarks.md, issue 13); :meth:`thesis` gives the
+    thesis's settings (3.5.1)."""
 
     hidden: tuple[int, ...] = (128, 128)
-    lr: float = 1e-4
+    lr: float = 1e-3
     batch_size: int = 128
-    epochs: int = 750
+    #: the most epochs (early stopping ends sooner when a validation split is given)
+    epochs: int = 400
     a_spat: float = 1.0
     b_conf: float = 1.0
     c_color: float = 1.0
     d_num: float = 1.0
     seed: int = 0
     #: not in the thesis (0 there): dropout after each hidden layer, Adam's L2 weight decay
-    dropout: float = 0.0
-    weight_decay: float = 0.0
+    dropout: float = 0.5
+    weight_decay: float = 1e-4
     #: not in the thesis (0 there: a fixed number of epochs): stop once the validation loss has
     #: not improved for this many epochs and keep its best epoch's weights (needs a validation
     #: split; 0 never stops early)
-    patience: int = 0
+    patience: int = 30
     #: not in the thesis (one shared trunk there): give each head a trunk of its own, so the
     #: heads do not compete for one representation, and (with ``patience``) keep each head at
     #: its own best validation epoch
-    per_head: bool = False
+    per_head: bool = True
+    #: the sentence encoder (:func:`clare.distill.encoders.get_encoder`): MiniLM beside a
+    #: character-trigram hashing bag of words (the thesis: a sentence embedding alone)
+    encoder: str = "all-MiniLM-L6-v2+chash-2048"
+
+    @classmethod
+    def thesis(cls, **changes: object) -> DecoderConfig:
+        """The thesis's settings (Adam 1e-4, 750 epochs, one shared trunk, no dropout, no
+        weight decay, no early stopping, MiniLM alone), with ``changes``."""
+        base = {"lr": 1e-4, "epochs": 750, "dropout": 0.0, "weight_decay": 0.0, "patience": 0,
+                "per_head": False, "encoder": "all-MiniLM-L6-v2"}
+        return cls(**{**base, **changes})  # type: ignore[arg-type]
 
     def __post_init__(self) -> None:
         if not self.hidden or any(int(h) < 1 for h in self.hidden):

@@ -26,7 +26,8 @@ def test_train_writes_weights_metadata_and_heldout_scores(files, capsys):
     d, data, model = files
     meta = json.loads((d / "m.json").read_text())
     assert meta["format"] == "clare-decoder/1" and meta["encoder"] == "hash-64"
-    assert meta["hidden"] == [16] and len(meta["history"]["val"]) == 3
+    assert meta["hidden"] == [16] and len(meta["history"]["test"]) == 3
+    assert meta["history"]["val"] == []  # no validation split: the held-out one is only measured
     assert set(meta["scores"]) == {"heldout", "baseline"}
     assert meta["data"]["train"] == 120 and meta["data"]["heldout"] == 30
     assert (d / "m.safetensors").stat().st_size > 0

@@ -138,7 +138,8 @@ def test_early_stopping_keeps_the_best_validation_epoch():
     tr, va, te = synthetic(120, seed=0), synthetic(60, seed=5), synthetic(60, seed=6)
     # noise as validation targets: the validation loss soon rises, training stops early
     va = data.Pairs(va.texts, va.embeddings, te.targets)
-    cfg = DecoderConfig(hidden=(64,), lr=1e-2, epochs=200, batch_size=32, patience=5)
+    cfg = DecoderConfig(hidden=(64,), lr=1e-2, epochs=200, batch_size=32, patience=5,
+                        per_head=False)
     model, hist = train.train(cfg, tr, va, test=te)
     assert len(hist.train) < 200 and len(hist.test) == len(hist.val) == len(hist.train)
     assert hist.best_epoch == int(np.argmin(hist.val))
