@@ -121,12 +121,7 @@ def test_flag_return_idle_at_base_trains_the_release_on_the_base():
     holding the flag: some prepared worlds must start so, and letting go there must pay more
     than holding on (the first version always started with the flag home, so the release on
     the base was never trained, and a cost blind to the flag paid nothing for it)."""
-    a = task("flag_return")
-    env = make_scenario_env("flag_return", n_envs=64, robots=3, seed=0,
-                            options={"drop_prob": 0.0})
-    sc = env.scenario
-    sc.configure_task(a)
-    env.reset()
+    env, sc = _flag_return_worlds(64)
     sc.prepare_subtask("idle_at_base", torch.ones(64, dtype=torch.bool))
     carried = sc.flags.carrier[:, 0] >= 0
     assert 0 < int(carried.sum()) < 64 and not bool(sc.flags.placed[carried, 0].any())
@@ -155,12 +150,7 @@ def test_flag_return_navigate_home_starts_include_a_flag_seen_but_not_yet_fetche
     of the flag, and a learned policy never fetched a flag it had only seen: 0/64 whole-task
     episodes). A third of the prepared worlds: a robot 0.1-``sense_r`` from a free flag, its
     ``found_flag`` firing; the others as before, the flag carried in about half of them."""
-    a = task("flag_return")
-    env = make_scenario_env("flag_return", n_envs=300, robots=3, seed=0,
-                            options={"drop_prob": 0.0})
-    sc = env.scenario
-    sc.configure_task(a)
-    env.reset()
+    env, sc = _flag_return_worlds(300)
     sc.prepare_subtask("navigate_home", torch.ones(300, dtype=torch.bool))
     nearest = torch.linalg.vector_norm(sc.robot_pos() - sc.flags.pos[:, 0, None], dim=-1)
     nearest = nearest.min(dim=1).values
@@ -196,15 +186,19 @@ def test_a_forward_move_the_world_does_not_back_is_a_regress():
 def test_flag_return_backs_navigate_home_only_for_the_flag_brought_home():
     """Stepping onto the base in ``navigate_home`` leaves it on the automaton (``on_base``);
     the world backs that only for the robot carrying the flag, or for any once it is home."""
-    a = task("flag_return")
-    env = make_scenario_env("flag_return", n_envs=4, robots=3, seed=0,
-                            options={"drop_prob": 0.0})
-    sc = env.scenario
-    sc.configure_task(a)
-    env.reset()
+    _, sc = _flag_return_worlds(4)
     sc.flags.carrier[:, 0] = torch.tensor([1, -1, -1, 2])
     sc.flags.placed[:, 0] = torch.tensor([False, False, True, False])
     done = sc.subtask_done("navigate_home")
     assert done.tolist() == [[False, True, False], [False, False, False], [True, True, True],
                              [False, False, True]]
     assert bool(sc.subtask_done("explore").all()) and bool(sc.subtask_done("idle_at_base").all())
+
+
+def _flag_return_worlds(n: int):
+    """``n`` reset flag_return worlds of 3 robots that never drop the flag: (env, scenario)."""
+    env = make_scenario_env("flag_return", n_envs=n, robots=3, seed=0,
+                            options={"drop_prob": 0.0})
+    env.scenario.configure_task(task("flag_return"))
+    env.reset()
+    return env, env.scenario

@@ -7,6 +7,7 @@ import itertools
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import strategies as st
 
@@ -176,3 +177,25 @@ def brute_force_shortest(a: Automaton, table, depth: int) -> int | None:  # noqa
             if q != r:
                 return d
     return None
+
+
+class TupleStateSUL(DFASUL):
+    """An exact system whose hidden state is a pair of arrays, joined by its own ``concat``
+    (as the bundle SUL's is): a checker must join states the system's way."""
+
+    def initial(self, batch, start=None):
+        h = super().initial(batch, start)
+        return h, h.copy()
+
+    def step(self, h, events):
+        nxt = super().step(h[0], events)
+        return nxt, nxt.copy()
+
+    def output(self, h):
+        return super().output(h[0])
+
+    def take(self, h, idx):
+        return h[0][idx], h[1][idx]
+
+    def concat(self, hs):
+        return np.concatenate([x[0] for x in hs]), np.concatenate([x[1] for x in hs])

@@ -15,6 +15,8 @@ from clare.verify.emulator import DFAEmulator
 from clare.verify.pair import Pair
 from clare.verify.sul import DFASUL
 
+from .conftest import TupleStateSUL
+
 
 def test_extraction_of_an_exact_emulator_is_the_spec(flag_return_automaton):
     a = flag_return_automaton
@@ -334,31 +336,10 @@ def test_conformance_from_a_start_confirms_its_counterexample_from_that_start(
     assert cex.path[0] == "navigate_home"
 
 
-class _TupleStateSUL(DFASUL):
-    """An exact system whose hidden state is a pair of arrays, joined by its own ``concat``."""
-
-    def initial(self, batch, start=None):
-        h = super().initial(batch, start)
-        return h, h.copy()
-
-    def step(self, h, events):
-        nxt = super().step(h[0], events)
-        return nxt, nxt.copy()
-
-    def output(self, h):
-        return super().output(h[0])
-
-    def take(self, h, idx):
-        return h[0][idx], h[1][idx]
-
-    def concat(self, hs):
-        return np.concatenate([x[0] for x in hs]), np.concatenate([x[1] for x in hs])
-
-
 def test_conformance_joins_the_access_words_states_with_the_systems_own_concat(
         flag_return_automaton):
     a = flag_return_automaton
-    cex, counts = extract.conformance(Pair(a, _TupleStateSUL(a)), None, 1)
+    cex, counts = extract.conformance(Pair(a, TupleStateSUL(a)), None, 1)
     assert cex is None and counts["words"] > 0
 
 

@@ -13,6 +13,8 @@ from clare.verify.emulator import DFAEmulator
 from clare.verify.pair import Pair
 from clare.verify.sul import DFASUL, Start
 
+from .conftest import TupleStateSUL
+
 
 class DriftingSUL(DFASUL):
     """Exact for ``after`` steps, then decodes the wrong state: hidden = (state, steps taken)."""
@@ -281,31 +283,9 @@ def test_robustness_ties_keep_the_first_start_and_step_zero_words_do_not_agree(
     assert w.counts["per_start"][0]["words_agreeing"] == 0
 
 
-class _TupleStateSUL(DFASUL):
-    """An exact system whose hidden state is a pair of arrays, joined by its own ``concat``
-    (as the bundle SUL's is): the checker must join the starts' states the system's way."""
-
-    def initial(self, batch, start=None):
-        h = super().initial(batch, start)
-        return h, h.copy()
-
-    def step(self, h, events):
-        nxt = super().step(h[0], events)
-        return nxt, nxt.copy()
-
-    def output(self, h):
-        return super().output(h[0])
-
-    def take(self, h, idx):
-        return h[0][idx], h[1][idx]
-
-    def concat(self, hs):
-        return np.concatenate([x[0] for x in hs]), np.concatenate([x[1] for x in hs])
-
-
 def test_robustness_joins_the_starts_hidden_states_with_the_systems_own_concat(
         flag_return_automaton):
     a = flag_return_automaton
-    v = robustness.check(Pair(a, _TupleStateSUL(a)), steps=10, words_per_start=1,
+    v = robustness.check(Pair(a, TupleStateSUL(a)), steps=10, words_per_start=1,
                          starts=[None, Start("navigate_home")], dwell_mean=None)
     assert v.passed and v.counts["words"] == 2
