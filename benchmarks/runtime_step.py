@@ -81,7 +81,9 @@ def main() -> None:
 
     rng = np.random.default_rng(0)
     ev = rng.random((args.steps, 4)) < 0.3
-    obs = rng.standard_normal((args.steps, 3, 16)).astype(np.float32)
+    # the policy's own observation width (flag_return's is 15, four_flags' 16)
+    width = int(Bundle.load(args.bundle).manifest["policy"]["config"]["obs_dim"])
+    obs = rng.standard_normal((args.steps, 3, width)).astype(np.float32)
     obs[..., :2] = rng.uniform(-1, 1, obs[..., :2].shape)
     where = Path(clare.__file__).parents[1]
     for th in [int(x) for x in args.threads.split(",")]:
