@@ -11,3 +11,8 @@
 
 START_MODES = ("snap", "raw")
 START_MODE = "snap"
+
+
+def snapping(snap: bool | None) -> bool:
+    """Whether a reset snaps: ``snap`` as given, or :data:`START_MODE` when None."""
+    return START_MODE == "snap" if snap is None else snap

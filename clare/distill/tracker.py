@@ -42,7 +42,7 @@ import torch
 
 from clare.distill.checkpoint import finite, read_model
 from clare.distill.model import TrackerNet
-from clare.distill.starts import START_MODE
+from clare.distill.starts import snapping
 from clare.errors import DistillError
 
 TextOrTexts = str | Sequence[str | None] | np.ndarray | torch.Tensor | None
@@ -311,8 +311,7 @@ class Tracker:
         (the initial state) or from E(the decoded state's description), exactly the starts
         ``clare verify`` checks. ``snap=None``: :data:`clare.distill.starts.START_MODE`
         (snap), the mode ``clare verify`` and the pipeline check by default."""
-        if snap is None:
-            snap = START_MODE == "snap"
+        snap = snapping(snap)
         ctx = self.context(task_text)
         h = self.start(ctx, init_text, batch)
         if ctx.shape[0] == 1 and h.shape[0] > 1:

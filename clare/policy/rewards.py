@@ -58,10 +58,10 @@ def all_costs(scenario, names: tuple[str, ...]) -> torch.Tensor:
     return torch.stack([scenario.subtask_cost(name) for name in names])
 
 
-def own_cost(costs: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
-    """(envs, robots) cost of each robot's own sub-task ``q`` (envs, robots) from
-    :func:`all_costs`'s (states, envs, robots)."""
-    return torch.gather(costs, 0, q[None]).squeeze(0)
+def of_own_state(per_state: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+    """(envs, robots) entry of each robot's own state ``q`` (envs, robots) from a
+    (states, envs, robots) stack: :func:`all_costs`'s costs, or the scenario's ``subtask_done``."""
+    return torch.gather(per_state, 0, q[None]).squeeze(0)
 
 
 def collisions(pos: torch.Tensor, radius: float) -> torch.Tensor:

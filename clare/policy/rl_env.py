@@ -39,7 +39,7 @@ import torch
 from clare.automata.automaton import Automaton
 from clare.automata.paths import distance_to_accept, shortest_word
 from clare.errors import SimulationError
-from clare.policy.rewards import RewardConfig, all_costs, own_cost, subtask_reward
+from clare.policy.rewards import RewardConfig, all_costs, of_own_state, subtask_reward
 from clare.policy.scenarios import scenario_class
 from clare.policy.team_events import TeamEvents
 from clare.policy.tracking import event_columns
@@ -292,13 +292,12 @@ class SubtaskEnv:
             # each robot is paid the progress on the sub-task it worked on during the step
             # (its state before the step), measured by that sub-task's cost at both ends
             costs_now = all_costs(sc, w.names)
-            cost_prev = own_cost(w.costs, q_prev)
-            cost_now = own_cost(costs_now, q_prev)
+            cost_prev = of_own_state(w.costs, q_prev)
+            cost_now = of_own_state(costs_now, q_prev)
             w.costs = costs_now
             w.q = q_now
             world_ok = sc.success() & w.accepting[q_now].all(-1)
-            backed = torch.stack([sc.subtask_done(n) for n in w.names]).gather(
-                0, q_prev[None]).squeeze(0)
+            backed = of_own_state(torch.stack([sc.subtask_done(n) for n in w.names]), q_prev)
             sr = subtask_reward(self.reward_cfg, w.dist, q_prev, q_now, cost_prev, cost_now,
                                 world_ok, a, pos, sc.robot_radius, backed)
             w.t = w.t + 1

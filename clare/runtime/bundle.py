@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from clare.distill.starts import START_MODE
+from clare.distill.starts import snapping
 from clare.runtime import engines
 from clare.runtime.manifest import BundleError, read
 
@@ -197,7 +197,7 @@ class Bundle:
         if ctx.shape[0] == 1 and rows > 1:
             ctx = np.ascontiguousarray(np.broadcast_to(ctx, (rows, ctx.shape[1])))
         h, logits = self.engine.start(h0, ctx)
-        if START_MODE == "snap" if snap is None else snap:
+        if snapping(snap):
             ctx, h, logits = self._snap(ctx, h, logits)
         self._ctx, self._h = ctx, h
         decoded_task = logits[:, : self._nt].argmax(-1)

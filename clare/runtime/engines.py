@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from clare.errors import SerializationError
-from clare.runtime.blas import _set_local
+from clare.runtime.blas import on_threads
 from clare.runtime.onnx_weights import initializers
 
 GRAPHS = ("context", "start", "step", "decode")
@@ -86,7 +86,6 @@ class NumpyEngine:
     def __init__(self, files: dict[str, bytes], threads: int = 1) -> None:
         #: numpy's BLAS threads within this engine's calls (clare.runtime.blas)
         self.threads = max(1, threads)
-        self._blas = _set_local()
         w = {}
         for k in GRAPHS:
             w.update(initializers(files[k]))
@@ -112,14 +111,7 @@ class NumpyEngine:
         self._one = _OneRobot(w, self._w_s_t, self._b_s, self.threads)
 
     def _threaded(self, fn, *args):
-        blas = self._blas
-        if blas is None:
-            return fn(*args)
-        prev = blas(self.threads)
-        try:
-            return fn(*args)
-        finally:
-            blas(prev)
+        return on_threads(self.threads, fn, *args)
 
     def context(self, y: np.ndarray) -> np.ndarray:
         return self._threaded(self._context, y)
@@ -146,7 +138,7 @@ class NumpyEngine:
         if not one.current(h):
             self._threaded(one.load, np.asarray(h, np.float32), ctx)
         one.set_context(ctx)
-        return _Hot(one, n_tasks, self._blas, self.threads)
+        return _Hot(one, n_tasks, self.threads)
 
     def _context(self, y: np.ndarray) -> np.ndarray:
         return _f32(y) @ self._w_y_t + self._b_y
@@ -310,6 +302,10 @@ class _OneRobot:
         a *= self.scale_in
         return self.a_parts
 
+    def on_events(self, events: np.ndarray) -> int:
+        """:meth:`advance` on :meth:`row` of ``events``."""
+        return self.advance(self.row(events))
+
     def advance(self, a: tuple[np.ndarray, np.ndarray]) -> int:
         """One step on the input row ``a`` (:meth:`row`); returns the buffer now holding h'
         and its logits."""
@@ -348,27 +344,16 @@ class _Hot:
     event row's table lookup, :meth:`_OneRobot.advance` and two argmaxes, BLAS pinned around
     it (the engine's ``threads``)."""
 
-    __slots__ = ("one", "blas", "threads", "ls", "lt")
+    __slots__ = ("one", "threads", "ls", "lt")
 
-    def __init__(self, one: _OneRobot, n_tasks: int, blas, threads: int) -> None:
-        self.one, self.blas, self.threads = one, blas, threads
+    def __init__(self, one: _OneRobot, n_tasks: int, threads: int) -> None:
+        self.one, self.threads = one, threads
         self.ls = [lv[n_tasks:] for lv in one.lv]
         self.lt = [lv[:n_tasks] for lv in one.lv]
 
     def __call__(self, events: np.ndarray) -> tuple[int, int, int]:
         """(buffer, state, task) after one step on the bool/0-1 vector ``events`` ``[n]``."""
-        one = self.one
-        blas = self.blas
-        if blas is None:
-            j = one.advance(one.row(events))
-        else:
-            threads = self.threads
-            prev = blas(threads)
-            try:
-                j = one.advance(one.row(events))
-            finally:
-                if prev != threads:
-                    blas(prev)
+        j = on_threads(self.threads, self.one.on_events, events)
         return j, int(self.ls[j].argmax()), int(self.lt[j].argmax())
 
 

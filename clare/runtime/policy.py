@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from clare.errors import SerializationError
+from clare.runtime.blas import on_threads
 from clare.runtime.onnx_weights import initializers
 
 _NEG_INF = np.float32(-np.inf)
@@ -56,9 +57,7 @@ class NumpyPolicy:
     name = "numpy"
 
     def __init__(self, data: bytes, config: dict, threads: int = 1) -> None:
-        from clare.runtime.blas import _set_local
-
-        self._blas, self.threads = _set_local(), max(1, threads)
+        self.threads = max(1, threads)
         w = initializers(data)
         self.cfg = config
         self.encoder = self._layers(w, "encoder")
@@ -156,16 +155,7 @@ class NumpyPolicy:
         the rows asked for: every robot's encoder and W_l (its neighbours' messages), the
         targets' W_r, attention and head only; ~half the products of the team's forward for
         one robot in a team of 3 (docs/benchmarks.md, *third pass*)."""
-        blas = self._blas
-        if blas is None:
-            return self._act_rows(obs, h)
-        threads = self.threads
-        prev = blas(threads)
-        try:
-            return self._act_rows(obs, h)
-        finally:
-            if prev != threads:
-                blas(prev)
+        return on_threads(self.threads, self._act_rows, obs, h)
 
     def _act_rows(self, obs: np.ndarray, h: np.ndarray) -> np.ndarray:
         self.prepare_rows()
@@ -207,14 +197,7 @@ class NumpyPolicy:
     def run(self, obs: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, ...]:
         """(action, loc, scale); numpy's BLAS on ``threads`` threads within, as in the
         tracker's engine (OpenBLAS switching thread counts between the two costs milliseconds)."""
-        blas = self._blas
-        if blas is None:
-            return self._run(obs, h)
-        prev = blas(self.threads)
-        try:
-            return self._run(obs, h)
-        finally:
-            blas(prev)
+        return on_threads(self.threads, self._run, obs, h)
 
     def _run(self, obs: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, ...]:
         if obs.ndim == 2 and h.ndim == 2 and obs.dtype == np.float32 and \

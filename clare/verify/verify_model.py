@@ -6,6 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from clare.distill.starts import START_MODE
 from clare.errors import UsageError
 from clare.verify import certificate
 from clare.verify.extract import ExtractedMachine
@@ -26,7 +27,7 @@ def verify_tracker(
     sentences_by_task: dict[str, dict[str, list[str]]] | None = None,
     model: str | None = None,
     progress: bool | None = None,
-    starts: str = "raw",
+    starts: str = START_MODE,
 ) -> tuple[certificate.Bundle, dict[str, ExtractedMachine]]:
     """Run the suite on each automaton of ``tracker``'s family (or only ``tasks``); returns the
     certificate bundle and the extracted machines by automaton name. ``sentences`` (state ->
