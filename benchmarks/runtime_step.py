@@ -67,7 +67,8 @@ def encoder(bundle_dir: Path, rounds: int = 20) -> None:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("bundle", type=Path, help="a bundle with a policy (clare export --policy)")
+    p.add_argument("bundle", type=Path, help="a bundle (with a policy, clare export --policy, "
+                   "the step + policy figure too)")
     p.add_argument("--steps", type=int, default=3000)
     p.add_argument("--encoder", action="store_true",
                    help="only time the bundle's sentence encoder (clare export --encoder) on "
@@ -80,16 +81,16 @@ def main() -> None:
     import clare
 
     rng = np.random.default_rng(0)
-    ev = rng.random((args.steps, 4)) < 0.3
     # the policy's own observation width (flag_return's is 15, four_flags' 16)
-    width = int(Bundle.load(args.bundle).manifest["policy"]["config"]["obs_dim"])
+    policy = Bundle.load(args.bundle).manifest.get("policy")
+    width = int(policy["config"]["obs_dim"]) if policy else 1
     obs = rng.standard_normal((args.steps, 3, width)).astype(np.float32)
     obs[..., :2] = rng.uniform(-1, 1, obs[..., :2].shape)
     where = Path(clare.__file__).parents[1]
     for th in [int(x) for x in args.threads.split(",")]:
         b = Bundle.load(args.bundle, engine="numpy", threads=th)
         b.reset(task=b.tasks[0])
-        ev = ev[:, : len(b.events)]
+        ev = np.random.default_rng(0).random((args.steps, len(b.events))) < 0.3
         step = _median_us(lambda v, b=b: b.step(v).state, ev)
         both = _median_us(lambda i, b=b, ev=ev: b.step(ev[i], obs=obs[i]).action,
                           range(args.steps)) if b.policy is not None else float("nan")

@@ -46,7 +46,9 @@ def add_training(parser: argparse.ArgumentParser, lengths: bool = True) -> None:
     t = TrainConfig()
     parser.add_argument("--encoder", default=None, metavar="NAME",
                         help="sentence encoder: all-MiniLM-L6-v2 (default), a local model "
-                        "directory, a model id in the local HF cache, or hash-<dim> (tests)")
+                        "directory, a model id in the local HF cache, or hash-<dim> (tests); "
+                        "NAME@D projects it to D dimensions, a smaller tracker "
+                        "(e.g. all-MiniLM-L6-v2@128)")
     parser.add_argument("--budget", type=float, default=BUDGET, metavar="SECONDS",
                         help=f"wall-clock training budget (default {BUDGET:g})")
     parser.add_argument("--seed", type=int, default=t.seed,

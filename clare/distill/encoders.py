@@ -1,7 +1,7 @@
 """Sentence encoders E: text -> unit vector in R^d (thesis 3.1, 4.1.3), with an on-disk cache.
 
 One small interface, :class:`Encoder` (``id``, ``dim``, ``encode(texts) -> float32 [N, d]``,
-L2-normalised rows), and three implementations:
+L2-normalised rows), and these implementations:
 
 - :class:`SentenceTransformerEncoder`: a sentence-transformers model loaded **offline only**
   (``HF_HUB_OFFLINE=1``, ``local_files_only=True``). The default, ``all-MiniLM-L6-v2`` (384-d,
@@ -13,6 +13,8 @@ L2-normalised rows), and three implementations:
 - :class:`HashingEncoder`: a deterministic signed-hashing bag of words (and word bigrams), for
   unit tests and offline smoke runs only. It knows no semantics beyond shared words, so the
   Must-show figures always use MiniLM.
+- :class:`ProjectedEncoder` (``"NAME@D"``): NAME through a fixed orthonormal projection to D
+  dimensions, for a smaller tracker (its hidden size is the embedding's).
 - :class:`CachedEncoder`: wraps any encoder with an SQLite cache keyed by (model id, text), so a
   re-run encodes nothing twice. The cache lives in ``$CLARE_CACHE_DIR`` (default
   ``~/.cache/clare``), file ``embeddings.sqlite``.
@@ -46,6 +48,7 @@ _MINILM_ALIASES = {
     "minilm",
 }
 _HASH_RE = re.compile(r"^(c?)hash(?:[-:](\d+))?$")
+_PROJ_RE = re.compile(r"^(.+)@(\d+)$")
 
 
 @runtime_checkable
@@ -375,6 +378,49 @@ class ConcatEncoder:
             len(texts), p.dim) for p in self.parts], axis=1)
 
 
+def projection(d_in: int, d_out: int) -> np.ndarray:
+    """The fixed ``[d_in, d_out]`` matrix with orthonormal columns of ``NAME@d_out``: the Q of a
+    QR of a Gaussian matrix seeded by the two sizes, signs fixed so that R's diagonal is
+    positive (Q is then unique, whatever LAPACK computed it)."""
+    if not 2 <= d_out <= d_in:
+        raise EncoderUnavailable(f"a projection to {d_out} dimensions needs 2 <= {d_out} <= "
+                                 f"{d_in}, the encoder's dimension")
+    g = np.random.default_rng([d_in, d_out]).standard_normal((d_in, d_out))
+    q, r = np.linalg.qr(g)
+    return (q * np.sign(np.diag(r))).astype(np.float32)
+
+
+class ProjectedEncoder:
+    """``"NAME@D"``: encoder NAME's vectors through the fixed orthonormal projection
+    :func:`projection` to D dimensions, renormalised. A smaller d makes a smaller tracker (its
+    hidden size is d): one robot's runtime step reads a ``[d + 1, 256 + 3d]`` product, which
+    for d = 128 fits a core's L2 (docs/benchmarks.md, *A compact tracker*). Distances between
+    sentences are kept up to the Johnson-Lindenstrauss distortion of d random directions."""
+
+    def __init__(self, inner: Encoder, dim: int) -> None:
+        self.inner = inner
+        self._p = projection(inner.dim, dim)
+
+    @property
+    def id(self) -> str:
+        return f"{self.inner.id}@{self.dim}"
+
+    @property
+    def dim(self) -> int:
+        return int(self._p.shape[1])
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """The ``[inner.dim, dim]`` projection (read-only)."""
+        p = self._p.view()
+        p.flags.writeable = False
+        return p
+
+    def encode(self, texts: Sequence[str]) -> np.ndarray:
+        x = np.asarray(self.inner.encode(texts), dtype=np.float32).reshape(len(texts), -1)
+        return _normalise(x @ self._p)
+
+
 def get_encoder(
     name: str | None = None,
     *,
@@ -384,8 +430,13 @@ def get_encoder(
 ) -> Encoder:
     """The encoder called ``name``: ``None``/``"all-MiniLM-L6-v2"`` (default), ``"hash"`` or
     ``"hash-<dim>"`` (tests), a local model directory, or a model id in the local HF cache;
-    ``"A+B"`` concatenates encoders A and B (:class:`ConcatEncoder`, each part cached)."""
+    ``"A+B"`` concatenates encoders A and B (:class:`ConcatEncoder`, each part cached);
+    ``"NAME@D"`` projects NAME to D dimensions (:class:`ProjectedEncoder`, NAME cached)."""
     name = name or DEFAULT_ENCODER
+    m = _PROJ_RE.match(name)
+    if m:
+        return ProjectedEncoder(get_encoder(m.group(1), cache_dir=cache_dir, cache=cache,
+                                            device=device), int(m.group(2)))
     if "+" in name:
         return ConcatEncoder([get_encoder(part, cache_dir=cache_dir, cache=cache, device=device)
                               for part in name.split("+")])

@@ -132,22 +132,24 @@ def _encoder(tracker: Any, sentences: list[str], tolerance: float) -> tuple[dict
                                                                            dict[str, Any]]:
     """The tracker's sentence encoder as ONNX + its tokenizer, and their manifest entry, parity
     checked against the torch encoder (ExportError if not)."""
-    from clare.distill.encoders import SentenceTransformerEncoder, get_encoder
+    from clare.distill.encoders import ProjectedEncoder, SentenceTransformerEncoder, get_encoder
     from clare.export import encoder_graph
     from clare.runtime.encoder import OnnxSentenceEncoder
 
     info = tracker.meta.get("encoder", {})
     ref = get_encoder(info.get("id"), cache=False)
-    if not isinstance(ref, SentenceTransformerEncoder):
+    base, proj = (ref.inner, ref.matrix) if isinstance(ref, ProjectedEncoder) else (ref, None)
+    if not isinstance(base, SentenceTransformerEncoder):
         raise ExportError(f"the model's sentence encoder {info.get('id')!r} is not a "
                           "sentence-transformers model, so it cannot be exported",
                           hint="leave out --encoder (the bundle still caches the embeddings of "
                           "its task and sub-task sentences)")
-    data, cfg = encoder_graph.build(ref.path, producer=f"clare {_versions()['clare']}")
+    data, cfg = encoder_graph.build(base.path, producer=f"clare {_versions()['clare']}",
+                                    projection=proj)
     if cfg["dim"] != int(info.get("dim", cfg["dim"])):
-        raise ExportError(f"the encoder at {ref.path} gives {cfg['dim']}-d embeddings, the "
+        raise ExportError(f"the encoder at {base.path} gives {cfg['dim']}-d embeddings, the "
                           f"model was trained on {info.get('dim')}-d ones")
-    tok = (ref.path / "tokenizer.json").read_bytes()
+    tok = (base.path / "tokenizer.json").read_bytes()
     cfg = {**cfg, "id": ref.id}
     res = encoder_graph.check(ref, OnnxSentenceEncoder(data, tok, cfg), sentences, tolerance)
     if not res.passed:
@@ -155,7 +157,7 @@ def _encoder(tracker: Any, sentences: list[str], tolerance: float) -> tuple[dict
                           f"{res.max_abs_diff:.1e} > {tolerance:.0e} (min cosine "
                           f"{res.min_cosine:.7f}) on {res.count} sentences")
     entry = {"graph": ENCODER_FILE, "tokenizer": TOKENIZER_FILE, "config": cfg,
-             "source": str(ref.path), "inputs": encoder_graph.INPUTS,
+             "source": str(base.path), "inputs": encoder_graph.INPUTS,
              "outputs": encoder_graph.OUTPUTS,
              "tokenization": "tokenizers (tokenizer.json), text stripped, [CLS] text [SEP], "
              f"truncated to {cfg['max_seq_length']} tokens, a batch padded with 0",

@@ -79,8 +79,11 @@ def _config(path: Path) -> dict[str, Any]:
             "normalize": "Normalize" in kinds, "do_lower_case": bool(sbert.get("do_lower_case"))}
 
 
-def build(path: str | Path, producer: str) -> tuple[bytes, dict[str, Any]]:
-    """(serialised ONNX model, config) of the sentence-transformers model directory ``path``."""
+def build(path: str | Path, producer: str,
+          projection: np.ndarray | None = None) -> tuple[bytes, dict[str, Any]]:
+    """(serialised ONNX model, config) of the sentence-transformers model directory ``path``;
+    with ``projection`` ``[d, D]`` (a ``NAME@D`` encoder), the embedding is then projected to D
+    and renormalised (:class:`clare.distill.encoders.ProjectedEncoder`)."""
     import onnx
     from onnx import TensorProto, helper, numpy_helper
     from safetensors.numpy import load_file
@@ -201,6 +204,23 @@ def build(path: str | Path, producer: str) -> tuple[bytes, dict[str, Any]]:
     ids = helper.make_tensor_value_info("input_ids", TensorProto.INT64, ["batch", "tokens"])
     mask = helper.make_tensor_value_info("attention_mask", TensorProto.INT64,
                                          ["batch", "tokens"])
+    if projection is not None:
+        p = np.ascontiguousarray(projection, np.float32)
+        if p.ndim != 2 or p.shape[0] != d:
+            raise EncoderExportError(f"a projection of shape {p.shape} does not fit the "
+                                     f"encoder's {d}-d embeddings")
+        for n in nodes:  # the encoder's own output becomes the projection's input
+            outs = ["full" if o == "embedding" else o for o in n.output]
+            del n.output[:]
+            n.output.extend(outs)
+        nodes += [
+            node("MatMul", ["full", const("projection", p)], ["projected"]),
+            node("ReduceL2", ["projected"], ["pnorm"], axes=[-1], keepdims=1),
+            node("Max", ["pnorm", "eps_norm" if cfg["normalize"]
+                         else const("eps_norm", np.float32(1e-12))], ["pden"]),
+            node("Div", ["projected", "pden"], ["embedding"]),
+        ]
+        d = int(p.shape[1])
     out = helper.make_tensor_value_info("embedding", TensorProto.FLOAT, ["batch", d])
     graph = helper.make_graph(nodes, "clare_sentence_encoder", [ids, mask], [out], inits)
     m = helper.make_model(graph, producer_name=producer,

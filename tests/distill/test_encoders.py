@@ -87,3 +87,31 @@ def test_a_plus_joins_encoders_side_by_side(tmp_path):
                                                                            "go south"]))
     np.testing.assert_array_equal(out[:, 16:], HashingEncoder(8, chars=True).encode(
         ["go north", "go south"]))
+
+
+def test_an_at_projects_to_fewer_dimensions_keeping_unit_rows_and_the_inner_id(tmp_path):
+    from clare.distill.encoders import ProjectedEncoder, projection
+
+    enc = get_encoder("hash-64@16", cache_dir=tmp_path)
+    assert isinstance(enc, ProjectedEncoder) and enc.id == "hash-64@16" and enc.dim == 16
+    texts = ["go north", "go south", "carry the flag home"]
+    out = enc.encode(texts)
+    np.testing.assert_allclose(np.linalg.norm(out, axis=1), 1.0, atol=1e-6)
+    p = projection(64, 16)
+    np.testing.assert_allclose(p.T @ p, np.eye(16), atol=1e-5)  # orthonormal columns
+    full = HashingEncoder(64).encode(texts) @ p
+    np.testing.assert_allclose(out, full / np.linalg.norm(full, axis=1, keepdims=True),
+                               atol=1e-6)
+    # the id names the same encoder again (a model's metadata reloads it), in another process too
+    np.testing.assert_array_equal(get_encoder(enc.id, cache=False).encode(texts), out)
+    assert not enc.matrix.flags.writeable
+
+
+def test_a_projection_is_fixed_by_its_sizes_and_bounded_by_the_inner_dimension():
+    from clare.distill.encoders import projection
+
+    np.testing.assert_array_equal(projection(64, 16), projection(64, 16))
+    assert np.abs(projection(64, 16) - projection(64, 17)[:, :16]).max() > 0.01
+    for bad in ("hash-16@32", "hash-16@1"):
+        with pytest.raises(EncoderUnavailable, match="projection"):
+            get_encoder(bad, cache=False)

@@ -129,3 +129,28 @@ def test_a_bundle_without_encoder_names_the_option(tiny_bundle):
     with pytest.raises(BundleError) as info:
         b.reset("A sentence no bundle caches.")
     assert "--encoder" in info.value.hint
+
+
+def test_a_projected_encoder_exports_with_its_projection(tiny_bert, small_parity, tmp_path):
+    """``NAME@D``: the graph ends in the fixed projection and renormalisation, so the robot's
+    new instructions land where the model's training sentences did."""
+    from clare.distill.dataset import DataConfig
+    from clare.distill.encoders import get_encoder
+    from clare.distill.runner import distill
+    from clare.distill.train import TrainConfig
+    from clare.distill.walks import WalkConfig
+    from clare.dsl import load_task
+
+    tasks = Path(__file__).resolve().parents[2] / "examples" / "tasks"
+    name = f"{tiny_bert}@12"
+    distill([load_task(tasks / "hit_the_switch.clare")], tmp_path / "m", encoder=name,
+            data=DataConfig(walks=WalkConfig(walks=40), val_walks=8),
+            train=TrainConfig(max_steps=4, eval_every=4, batch_size=8, decoder_hidden=8,
+                              threads=1),
+            cache_dir=tmp_path / "cache")
+    export(tmp_path / "m", tmp_path / "b", small_parity, encoder=True)
+    b = Bundle.load(tmp_path / "b")
+    assert b.manifest["sentence_encoder"]["config"]["dim"] == 12
+    want = get_encoder(name, cache=False).encode(NEW)
+    np.testing.assert_allclose(b.encoder.encode(NEW), want, atol=1e-5)
+    assert b.reset(NEW[0]).state in b.states
