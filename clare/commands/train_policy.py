@@ -2,7 +2,7 @@
 
     clare train-policy SCENARIO --task T... --tracker MODEL_DIR -o DIR
         [--budget S] [--frames N] [--iterations N] [--device cpu|cuda] [--seed N]
-        [--envs N] [--critic mappo|ippo] [--baseline vanilla|shaped] [--resume]
+        [--envs N] [--critic mappo|ippo] [--hidden N] [--baseline vanilla|shaped] [--resume]
         [--workers N [--address ADDR]]
 
 Sub-task segments of every (task, sub-task) pair, TorchRL ClipPPOLoss + GAE
@@ -54,6 +54,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="(world, step) samples per minibatch (default 128: 78 Adam "
                              "steps per 1,000 frames at 10 epochs; docs/policy.md)")
     parser.add_argument("--critic", choices=("mappo", "ippo"), default="mappo")
+    parser.add_argument("--hidden", type=int, default=None, metavar="N",
+                        help="the actor's width (encoder, GATv2 and head; default 128): a "
+                             "smaller actor is a faster step on the robot (docs/export.md)")
     parser.add_argument("--lr", type=float, default=3e-4)
     parser.add_argument("--baseline", choices=("vanilla", "shaped"), default=None,
                         help="train a single-stage baseline of thesis figure 4.14 instead: "
@@ -88,9 +91,16 @@ def run(args: argparse.Namespace) -> int:
     for flag, v in (("--budget", args.budget), ("--frames", args.frames),
                     ("--iterations", args.iterations), ("--envs", args.envs),
                     ("--steps", args.steps), ("--horizon", args.horizon),
-                    ("--epochs", args.epochs), ("--minibatch", args.minibatch)):
+                    ("--epochs", args.epochs), ("--minibatch", args.minibatch),
+                    ("--hidden", args.hidden)):
         if v is not None and v <= 0:
             raise UsageError(f"{flag} must be > 0, got {v}")
+    from clare.policy.network import NetConfig
+
+    if args.hidden is not None and args.hidden % NetConfig.heads:
+        raise UsageError(f"--hidden {args.hidden} does not split over the "
+                         f"{NetConfig.heads} attention heads",
+                         hint=f"give a multiple of {NetConfig.heads}")
     if args.workers is not None:
         if args.workers < 1:
             raise UsageError(f"--workers must be >= 1, got {args.workers}")
@@ -128,8 +138,10 @@ def run(args: argparse.Namespace) -> int:
                     iterations=args.iterations,
                     frames=args.frames, budget_s=args.budget, seed=args.seed,
                     device=args.device, workers=args.workers, address=args.address)
-    result = train(automata, tracker, out, env_cfg, ppo, net_overrides={"critic": args.critic},
-                   reward=reward,
+    net = {"critic": args.critic}
+    if args.hidden is not None:
+        net["hidden"] = args.hidden
+    result = train(automata, tracker, out, env_cfg, ppo, net_overrides=net, reward=reward,
                    resume=args.resume, progress=not args.quiet, tracker_dir=args.tracker)
     last = result.curve[-1] if result.curve else {}
     session = "" if result.session_frames == result.frames else \

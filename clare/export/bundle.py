@@ -66,10 +66,15 @@ def _sentences(tracker: Any) -> list[str]:
 
 
 def _certificate(model_dir: Path) -> tuple[dict[str, Any] | None, str]:
-    """The model's certificate if it certifies these weights; and a one-line status."""
+    """The model's certificate if it certifies these weights; and a one-line status. It is
+    ``MODEL_DIR/certificate.json`` (``clare verify MODEL_DIR``) or, for the ``model`` of a
+    ``clare pipeline`` run, the run's own ``certificate.json`` beside it."""
     from clare.verify import certificate
 
     path = model_dir / "certificate.json"
+    run = model_dir.parent
+    if not path.is_file() and (run / "stages.json").is_file():
+        path = run / "certificate.json"
     if not path.is_file():
         return None, "none: the model was not verified (run `clare verify MODEL_DIR` first)"
     cert = certificate.read(path)

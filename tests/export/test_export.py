@@ -141,6 +141,20 @@ def test_export_includes_a_matching_certificate_and_refuses_a_stale_one(
     assert not (tmp_path / "b2").exists()
 
 
+def test_export_of_a_pipeline_model_includes_the_run_certificate(tiny_model, tmp_path):
+    """``clare pipeline`` writes RUN/certificate.json beside RUN/model: the export of RUN/model
+    carries it (it certifies those weights)."""
+    run = tmp_path / "run"
+    shutil.copytree(tiny_model, run / "model")
+    (run / "stages.json").write_text("{}")
+    main(["verify", str(run / "model"), "--depth", "2", "--epsilon", "0",
+          "--robustness-steps", "0", "--certificate", str(run / "certificate.json")])
+    args = ["--parity-steps", "200", "--parity-length", "10", "--parity-depth", "1"]
+    assert main(["export", str(run / "model"), "-o", str(tmp_path / "b"), *args]) == 0
+    m = json.loads((tmp_path / "b" / "manifest.json").read_text())
+    assert m["certificate"] == json.loads((run / "certificate.json").read_text())
+
+
 def test_export_usage_errors_exit_2(tiny_model, tiny_bundle, tmp_path, capsys):
     assert main(["export", str(tmp_path / "none"), "-o", str(tmp_path / "b")]) == 2
     assert main(["export", str(tiny_model), "-o", str(tiny_bundle)]) == 2

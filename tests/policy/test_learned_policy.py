@@ -362,6 +362,9 @@ def test_train_policy_and_simulate_with_it(tracker_dir, tmp_path, capsys):
                  "-o", str(out), "--iterations", "1", "--quiet"])
     assert code == 2 and "--resume" in capsys.readouterr().err
     code = main(["train-policy", "four_flags", "--task", *files, "--tracker", str(tracker_dir),
+                 "-o", str(tmp_path / "odd"), "--iterations", "1", "--hidden", "33"])
+    assert code == 2 and "attention heads" in capsys.readouterr().err
+    code = main(["train-policy", "four_flags", "--task", *files, "--tracker", str(tracker_dir),
                  "-o", str(out), "--iterations", "2", "--envs", "2", "--steps", "4", "--quiet",
                  "--resume"])
     printed = capsys.readouterr().out
@@ -418,9 +421,10 @@ def test_train_policy_baseline_runs_and_simulates(tracker_dir, tmp_path, capsys)
     files = [str(TASKS / f"four_flags_{c}.clare") for c in COLOURS]
     code = main(["train-policy", "four_flags", "--task", *files, "--tracker", str(tracker_dir),
                  "-o", str(out), "--iterations", "1", "--envs", "2", "--steps", "4", "--quiet",
-                 "--baseline", "vanilla"])
+                 "--baseline", "vanilla", "--hidden", "32"])
     assert code == 0, capsys.readouterr().err
     meta = json.loads((out / "policy.json").read_text())
+    assert meta["net"]["hidden"] == 32  # --hidden: a smaller actor for the robot
     assert meta["env"]["mode"] == "full" and meta["env"]["conditioning"] == "sentence"
     assert meta["reward"]["sparse"] and meta["env"]["horizon"] == 400
     capsys.readouterr()
