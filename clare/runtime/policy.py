@@ -130,17 +130,14 @@ class NumpyPolicy:
         return np.tanh(loc), loc, scale
 
     def prepare_rows(self) -> None:
-        """The weights of :meth:`act_rows`, split once: W_l and W_r apart (the targets' rows
-        need W_r, every robot W_l), the attention vector as a block-diagonal ``[hc, heads]``
-        matrix (one product scores both heads), the head's first layer as-is."""
+        """What :meth:`act_rows` needs beyond :meth:`run`'s weights, made once: the attention
+        vector as a block-diagonal ``[hc, heads]`` matrix (one product scores both heads) and
+        the squared radius (the mask compares squared distances)."""
         if getattr(self, "_rows_ready", False):
             return
         if self.gnn:
             hc = self.heads * self.c
-            self.w_l = np.ascontiguousarray(self.w_lr[:, :hc])
-            self.b_l = np.ascontiguousarray(self.b_lr[:hc])
-            self.w_r = np.ascontiguousarray(self.w_lr[:, hc:])
-            self.b_r = np.ascontiguousarray(self.b_lr[hc:])
+            self.radius2 = self.radius * self.radius
             att = np.asarray(self.att, np.float32).reshape(self.heads, self.c)
             blk = np.zeros((hc, self.heads), np.float32)
             for k in range(self.heads):
@@ -152,9 +149,9 @@ class NumpyPolicy:
         """The actions ``[B, A]`` of the first ``B = len(h)`` robots of one team ``obs``
         ``[N, F]`` (float32; the other robots' h is 0): what :meth:`Bundle.step
         <clare.runtime.Bundle.step>` returns. The same arithmetic as :meth:`run` restricted to
-        the rows asked for: every robot's encoder and W_l (its neighbours' messages), the
-        targets' W_r, attention and head only; ~half the products of the team's forward for
-        one robot in a team of 3 (docs/benchmarks.md, *third pass*)."""
+        the rows asked for: every robot's encoder, W_l and W_r (one product; a team is a few
+        rows, so two products would cost more calls than multiply-adds), the targets'
+        attention and head only (docs/benchmarks.md, *third pass*)."""
         return on_threads(self.threads, self._act_rows, obs, h)
 
     def _act_rows(self, obs: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -171,17 +168,16 @@ class NumpyPolicy:
             n = len(obs)
             heads, c = self.heads, self.c
             hc = heads * c
-            xl = x @ self.w_l
-            xl += self.b_l  # [N, hc]
-            xr = xb @ self.w_r
-            xr += self.b_r  # [B, hc]
-            s = xr[:, None, :] + xl[None]  # [B, N, hc]
+            lr = x @ self.w_lr  # W_l for every robot, W_r for all: one product for a team
+            lr += self.b_lr
+            xl = lr[:, :hc]  # [N, hc]
+            s = lr[:b, None, hc:] + xl[None]  # [B, N, hc]
             s = np.maximum(s, s * np.float32(0.2))  # LeakyReLU 0.2
             logits = s @ self.att_blk  # [B, N, heads]
             pos = obs[:, None, :2]
             d = pos[:b] - pos.reshape(1, n, 2)
             d *= d
-            far = np.sqrt(d.sum(-1, keepdims=True)) > self.radius  # [B, N, 1]
+            far = d.sum(-1, keepdims=True) > self.radius2  # [B, N, 1]
             np.copyto(logits, _NEG_INF, where=far)
             logits -= logits.max(1, keepdims=True)
             np.exp(logits, out=logits)
