@@ -9,7 +9,8 @@ Graph ``policy``: (obs ``[M, N, F]``, h ``[M, N, H]``) -> (action, loc, scale), 
    ``|p_i - p_j| <= radius`` (p = obs[..., :2]; self-loops always),
    alpha_ij = softmax_j(att . LeakyReLU_0.2(W_r e_i + W_l e_j)) over i's edges per head,
    z_i = sum_j alpha_ij W_l e_j + bias, heads concatenated, then tanh;
-3. the head MLP on [e, z, h] -> (loc, raw); scale = softplus(raw) + min_scale;
+3. the head MLP on [e, z, h] -> (loc, raw); scale = min + (max - min) sigmoid(raw +
+   shift) (softplus(raw) + min_scale where max_scale is None);
    action = tanh(loc), the TanhNormal's location squashed (what ``LearnedPolicy.act`` returns).
 
 The dense form equals PyG's sparse GATv2Conv (``add_self_loops=False``, the graph built by
@@ -25,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from clare.export.graphs import IR_VERSION, OPSET
+from clare.policy import scale
 
 INPUTS = ["obs", "h"]
 OUTPUTS = ["action", "loc", "scale"]
@@ -124,8 +126,15 @@ def build(state: dict[str, np.ndarray], cfg: dict[str, Any], producer: str) -> b
     a = int(cfg["action_dim"])
     nodes.append(helper.make_node("Split", [out, const("split_a", np.array([a, a], np.int64))],
                                   ["loc", "raw"], axis=-1))
-    node("Add", [node("Softplus", ["raw"], "softplus"),
-                 const("min_scale", np.array(cfg["min_scale"], np.float32))], "scale")
+    lo = const("min_scale", np.array(cfg["min_scale"], np.float32))
+    if cfg.get("max_scale") is None:  # unbounded: softplus(raw) + min
+        node("Add", [node("Softplus", ["raw"], "softplus"), lo], "scale")
+    else:  # min + (max - min) sigmoid(raw + shift) (clare.policy.network.action_scale)
+        shift = const("scale_shift", np.array(scale.shift(cfg["min_scale"], cfg["max_scale"]),
+                                              np.float32))
+        span = const("scale_span", np.array(cfg["max_scale"] - cfg["min_scale"], np.float32))
+        sig = node("Sigmoid", [node("Add", ["raw", shift], "raw_shifted")], "scale_sigmoid")
+        node("Add", [node("Mul", [sig, span], "scale_part"), lo], "scale")
     node("Tanh", ["loc"], "action")
 
     def tensor(name: str, shape: list) -> onnx.ValueInfoProto:

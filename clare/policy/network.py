@@ -36,6 +36,7 @@ import torch
 from torch import nn
 
 from clare.errors import SimulationError
+from clare.policy import scale
 
 GROUP = "robot"
 
@@ -55,6 +56,9 @@ class NetConfig:
     critic_hidden: int = 256
     n_robots: int = 3
     min_scale: float = 1e-3
+    #: the TanhNormal's largest scale (pre-tanh): min + (max - min) sigmoid(raw + shift), equal
+    #: to the old softplus(raw) + min at raw = 0; None: unbounded softplus (checkpoints before)
+    max_scale: float | None = 1.0
     grip: str = "sign"  # "sign": hold intent thresholded at 0 (module docstring) | "box": raw
     grip_bias: float = 1.5  # initial location of the grip dimension ("sign" only)
 
@@ -65,9 +69,21 @@ class NetConfig:
             raise SimulationError(f"grip must be 'sign' or 'box', got {self.grip!r}")
         if self.hidden % self.heads:
             raise SimulationError(f"hidden ({self.hidden}) must divide by heads ({self.heads})")
+        if self.max_scale is not None and self.max_scale - self.min_scale <= scale.INITIAL:
+            raise SimulationError(f"max_scale ({self.max_scale}) must exceed min_scale + log 2, "
+                                  "the initial scale")
 
     def to_json(self) -> dict:
         return asdict(self)
+
+
+def action_scale(raw: torch.Tensor, cfg: NetConfig) -> torch.Tensor:
+    """The TanhNormal's scale from the head's raw output (:mod:`clare.policy.scale`):
+    min + (max - min) sigmoid(raw + shift), or softplus(raw) + min where ``max_scale`` is None."""
+    if cfg.max_scale is None:
+        return nn.functional.softplus(raw) + cfg.min_scale
+    lo, hi = cfg.min_scale, cfg.max_scale
+    return lo + (hi - lo) * torch.sigmoid(raw + scale.shift(lo, hi))
 
 
 def radius_graph(pos: torch.Tensor, radius: float) -> torch.Tensor:
@@ -128,7 +144,7 @@ class ActorNet(nn.Module):
         parts.append(h.reshape(-1, n, h.shape[-1]).detach())
         out = self.head(torch.cat(parts, -1))
         loc, raw = out.chunk(2, -1)
-        scale = nn.functional.softplus(raw) + self.cfg.min_scale
+        scale = action_scale(raw, self.cfg)
         return loc.reshape(*lead, n, -1), scale.reshape(*lead, n, -1)
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from clare.errors import SerializationError
+from clare.policy import scale
 from clare.runtime.blas import on_threads
 from clare.runtime.onnx_weights import initializers
 
@@ -74,6 +75,11 @@ class NumpyPolicy:
         self.radius = np.float32(config["radius"])
         self.a = int(config["action_dim"])
         self.min_scale = np.float32(config["min_scale"])
+        hi = config.get("max_scale")  # None (or absent): a policy of the unbounded scale
+        self.max_scale = None if hi is None else np.float32(hi)
+        if hi is not None:
+            self.scale_shift = np.float32(scale.shift(float(config["min_scale"]), float(hi)))
+            self.scale_span = np.float32(float(hi) - float(config["min_scale"]))
 
     @staticmethod
     def _layers(w: dict[str, np.ndarray], name: str) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -125,9 +131,19 @@ class NumpyPolicy:
         parts.append(h)
         y = self._head(np.concatenate(parts, -1))
         loc, raw = y[:, : self.a], y[:, self.a :]
-        scale = np.logaddexp(np.float32(0), raw)
-        scale += self.min_scale
-        return np.tanh(loc), loc, scale
+        return np.tanh(loc), loc, self._scale(raw)
+
+    def _scale(self, raw: np.ndarray) -> np.ndarray:
+        """The TanhNormal's scale (:mod:`clare.policy.scale`), float32."""
+        if self.max_scale is None:  # unbounded: softplus(raw) + min
+            out = np.logaddexp(np.float32(0), raw)
+            out += self.min_scale
+            return out.astype(np.float32, copy=False)
+        out = np.exp(-(raw + self.scale_shift))
+        out += np.float32(1)
+        np.divide(self.scale_span, out, out=out)  # (max - min) sigmoid(raw + shift)
+        out += self.min_scale
+        return out.astype(np.float32, copy=False)
 
     def prepare_rows(self) -> None:
         """What :meth:`act_rows` needs beyond :meth:`run`'s weights, made once: the attention
@@ -230,8 +246,7 @@ class NumpyPolicy:
             if i < last:
                 np.tanh(y, out=y)
         loc, raw = y[..., : self.a], y[..., self.a :]
-        scale = np.logaddexp(np.float32(0), raw) + self.min_scale  # softplus
-        out = (np.tanh(loc), loc, scale.astype(np.float32))
+        out = (np.tanh(loc), loc, self._scale(raw))
         return tuple(o[0] for o in out) if two else out
 
 

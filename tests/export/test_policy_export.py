@@ -16,7 +16,7 @@ from clare.export import ExportError, export
 from clare.runtime import Bundle
 
 
-def _policy_dir(tmp_path, tiny_model, h_dim=32, gnn=True, seed=0):
+def _policy_dir(tmp_path, tiny_model, h_dim=32, gnn=True, seed=0, max_scale=1.0):
     from clare.distill.tracker import Tracker
     from clare.policy.checkpoint import save_policy
     from clare.policy.network import ActorNet, NetConfig
@@ -25,11 +25,11 @@ def _policy_dir(tmp_path, tiny_model, h_dim=32, gnn=True, seed=0):
     torch.manual_seed(seed)
     automata = Tracker.load(tiny_model).automata()
     cfg = NetConfig(obs_dim=9, h_dim=h_dim, hidden=16, heads=2, n_robots=3, gnn=gnn,
-                    radius=0.5)
+                    radius=0.5, max_scale=max_scale)
     actor = ActorNet(cfg)
     weights = {f"actor.{k}": v for k, v in actor.state_dict().items()}
     weights |= {f"htab.{k}": torch.randn(a.num_states, h_dim) for k, a in enumerate(automata)}
-    out = tmp_path / f"policy-{h_dim}-{gnn}"
+    out = tmp_path / f"policy-{h_dim}-{gnn}-{max_scale}"
     save_policy(out, weights, {"scenario": "flag_return", "tasks": _task_info(automata),
                                "net": cfg.to_json()})
     return out, actor
@@ -121,12 +121,43 @@ for engine in ("numpy", "onnx"):
     obs = np.zeros((2, 9), np.float32); obs[1, :2] = 0.3
     res[engine] = b.step(np.zeros((2, len(b.events)), bool), obs=obs).action.tolist()
 res["torch"] = "torch" in sys.modules
+res["clare"] = sorted(m for m in sys.modules if m.startswith("clare"))
 print(json.dumps(res))
 """
     got = json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True,
                                     text=True, check=True).stdout)
     assert got["torch"] is False
+    # the files docs/export.md (*Without torch*) tells a robot to copy: nothing else of clare
+    assert set(got["clare"]) <= {"clare", "clare.errors", "clare.distill", "clare.distill.starts",
+                                 "clare.policy", "clare.policy.scale"} | \
+        {m for m in got["clare"] if m.startswith("clare.runtime")}
     np.testing.assert_allclose(got["numpy"], got["onnx"], atol=1e-5)
+
+
+def test_both_scale_mappings_export_with_the_torch_actors_scale(tiny_model, small_parity,
+                                                               tmp_path):
+    """The bounded scale (the default) and the unbounded one of older policies: each engine's
+    scale equals the torch actor's on the same inputs (not only the action)."""
+    rng = np.random.default_rng(1)
+    for max_scale in (1.0, None):
+        pdir, actor = _policy_dir(tmp_path, tiny_model, max_scale=max_scale)
+        with torch.no_grad():  # a head whose raw outputs reach both ends of the bound
+            actor.head[-1].bias[3:] = torch.tensor([-8.0, 0.0, 8.0])
+        weights = {f"actor.{k}": v for k, v in actor.state_dict().items()}
+        from clare.policy.checkpoint import load_policy, save_policy
+
+        old, meta = load_policy(pdir)
+        save_policy(pdir, {**old, **weights}, meta)
+        out = tmp_path / f"b-{max_scale}"
+        export(tiny_model, out, small_parity, policy_dir=pdir)
+        obs = _team(rng, 3, actor.cfg)[None]
+        h = rng.standard_normal((1, 3, 32)).astype(np.float32)
+        with torch.no_grad():
+            _, want = actor(torch.as_tensor(obs), torch.as_tensor(h))
+        for engine in ("numpy", "onnx"):
+            got = Bundle.load(out, engine=engine).policy.run(obs, h)[2]
+            np.testing.assert_allclose(got, want.numpy(), atol=1e-5, rtol=1e-5)
+        assert (want[..., 2] > 2).all() == (max_scale is None)  # raw 8: beyond the bound
 
 
 def test_a_policy_of_another_tracker_size_is_refused(tiny_model, small_parity, tmp_path):
