@@ -150,4 +150,9 @@ def run(args: argparse.Namespace) -> int:
           f"{result.wall_s:.0f} s ({result.frames_per_s:.0f} frames/s); last sub-task "
           f"success {last.get('segment_success', float('nan')):.3f}")
     print(f"  policy in {out}/policy.safetensors, curve in {out}/curve.png")
+    if result.best is not None:
+        b = result.best
+        print(f"  best: iteration {b['iteration']} ({b['frames']} frames), {b['success']:.3f} "
+              f"of the segments of its last {b['window']} iterations succeeded, in "
+              f"{out}/best")
     return 0

@@ -20,7 +20,10 @@ time, whichever comes first (the budget is checked between iterations). A ``fram
 in-process; with workers not tested).
 
 Checkpoints (:mod:`clare.policy.checkpoint`) every ``save_every`` iterations and at the end, a
-learning curve ``curve.csv`` and ``curve.png`` in the output directory.
+learning curve ``curve.csv`` and ``curve.png`` in the output directory, and in ``best/`` the
+policy at the checkpoint whose last ``BEST_WINDOW`` iterations succeeded in the largest share of
+their (stochastic) training segments: a run can peak and decline (docs/benchmarks.md, *fourth
+round*), and the last checkpoint is then not the one to run.
 """
 
 from __future__ import annotations
@@ -99,6 +102,7 @@ class TrainResult:
     wall_s: float
     curve: list[dict] = field(default_factory=list)
     session_frames: int | None = None
+    best: dict | None = None  # the best checkpoint's windowed success, iteration, frames
 
     @property
     def frames_per_s(self) -> float:
@@ -188,6 +192,7 @@ class Trainer:
         self.iteration = 0
         self.frames = 0
         self.wall_s = 0.0
+        self.best: dict | None = None  # the best checkpoint so far (save)
         self.curve: list[dict] = []
         self.obs = None
         self.tracker = tracker
@@ -342,9 +347,16 @@ class Trainer:
             "tracker": {"dir": self.tracker_dir,
                         "family": list(getattr(self.env.tracker, "tasks", ()) or ())},
             "iteration": self.iteration, "frames": self.frames, "wall_s": self.wall_s,
+            "best": self.best,
         }
 
     def save(self, directory: Path) -> None:
+        """The checkpoint (resumable), the curve, and ``best/`` when this one is the best."""
+        w = windowed_success(self.curve)
+        if w is not None and (self.best is None or w > self.best["success"]):
+            self.best = {"success": w, "iteration": self.iteration, "frames": self.frames,
+                         "window": BEST_WINDOW}
+            save_policy(directory / BEST, self.weights(), self.meta())
         state = _flatten_optimizer(self.opt)
         state.update(_rng_state())
         state["gen"] = self.gen.get_state()
@@ -376,6 +388,22 @@ class Trainer:
         self.frames = int(meta["frames"])
         self.wall_s = float(meta["wall_s"])
         self.curve = read_curve(directory)
+        self.best = meta.get("best")
+
+
+BEST_WINDOW = 15  # iterations pooled for best/ (about 300 segments at 16 worlds per task)
+BEST = "best"  # the best checkpoint's subdirectory
+
+
+def windowed_success(curve: list[dict], window: int = BEST_WINDOW) -> float | None:
+    """The share of the segments ended in the last ``window`` iterations that succeeded (None
+    before ``window`` iterations, or when none ended)."""
+    rows = curve[-window:]
+    n = sum(int(r["segments"]) for r in rows)
+    if len(rows) < window or n == 0:
+        return None
+    return sum(float(r["segment_success"]) * int(r["segments"]) for r in rows
+               if int(r["segments"])) / n
 
 
 def write_curve(directory: Path, curve: list[dict]) -> None:
@@ -465,7 +493,8 @@ def train(automata, tracker, out: Path, env_cfg: EnvConfig, ppo: PPOConfig,
             trainer.close()
         trainer.save(out)
     return TrainResult(out, trainer.iteration, trainer.frames, trainer.wall_s - start_wall,
-                       trainer.curve, session_frames=trainer.frames - start_frames)
+                       trainer.curve, session_frames=trainer.frames - start_frames,
+                       best=trainer.best)
 
 
 __all__ = ["PPOConfig", "Trainer", "TrainResult", "train", "write_curve"]

@@ -294,6 +294,44 @@ def test_resume_restores_weights_optimiser_and_counters(saved, tracker, tasks):
     assert all(torch.equal(s1[k]["exp_avg"], s2[k]["exp_avg"]) for k in s1)
 
 
+def test_windowed_success_pools_the_segments_of_the_last_iterations():
+    from clare.policy.ppo import windowed_success
+
+    rows = [{"segments": 10, "segment_success": 0.5}, {"segments": 30, "segment_success": 0.1},
+            {"segments": 0, "segment_success": float("nan")}]
+    assert windowed_success(rows, 3) == pytest.approx((5 + 3) / 40)
+    assert windowed_success(rows, 4) is None  # not yet a whole window
+    assert windowed_success(rows[2:], 1) is None  # no segment ended
+
+
+def test_best_checkpoint_keeps_the_peak_not_the_last(saved, tmp_path):
+    """A run that peaks and declines: best/ holds the weights of the peak's checkpoint."""
+    from clare.policy.ppo import BEST, BEST_WINDOW
+
+    trainer, _ = saved
+    curve, best = trainer.curve, trainer.best
+    net = trainer.actor.module[0].module
+    start = {k: v.clone() for k, v in net.state_dict().items()}
+    try:
+        peak = None
+        for success in (0.2, 0.6, 0.3):  # windows of BEST_WINDOW iterations each
+            trainer.curve = [dict(curve[-1], segments=20, segment_success=success)] * BEST_WINDOW
+            if success == 0.6:
+                peak = {k: v.clone() for k, v in net.state_dict().items()}
+            trainer.save(tmp_path)
+            with torch.no_grad():  # the weights move on after every checkpoint
+                for p in net.parameters():
+                    p.add_(0.01)
+        kept = LearnedPolicy.load(tmp_path / BEST)
+        assert kept.meta["best"]["success"] == pytest.approx(0.6)
+        assert all(torch.equal(peak[k], v) for k, v in kept.actor.state_dict().items())
+        assert json.loads((tmp_path / "policy.json").read_text())["best"]["success"] == \
+            pytest.approx(0.6)
+    finally:
+        net.load_state_dict(start)
+        trainer.curve, trainer.best = curve, best
+
+
 def _copy(src: Path, dst: Path) -> Path:
     import shutil
 
