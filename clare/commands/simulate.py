@@ -1,5 +1,7 @@
 """``clare simulate``: run a multi-robot scenario with the task's automaton in the loop.
 
+    clare simulate explore --policy DIR [--instruction TEXT] [--episodes N] [--heatmap OUT.png]
+
     clare simulate SCENARIO --task TASK_FILE [--tracker MODEL_DIR | --dfa]
         [--team-events on|off] [--robots N] --episodes N [--render out.gif] [--json]
         [--policy POLICY_DIR] [--skills oracle|learned]
@@ -8,6 +10,8 @@ Every robot tracks the task with the exact DFA (default, ``--dfa``) or the disti
 (``--tracker MODEL_DIR``) and runs the scripted skill of its current sub-task, or, with
 ``--policy``, the learned policy conditioned on its tracker state; the metrics of thesis
 figure 4.14 (full-task success and each stage's milestone) are printed (or written as JSON).
+``explore`` runs a trained exploration policy instead and writes a coverage heat map
+(:mod:`clare.commands.explore_policy`).
 """
 
 from __future__ import annotations
@@ -25,16 +29,20 @@ HELP = "run a multi-robot scenario with automata in the loop"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from clare.policy.scenarios import NAMES
 
-    parser.add_argument("scenario", metavar="SCENARIO", help=f"one of: {', '.join(NAMES)}")
-    parser.add_argument("--task", required=True, metavar="TASK_FILE", help="a .clare task file")
+    parser.add_argument("scenario", metavar="SCENARIO",
+                        help=f"one of: {', '.join(NAMES)}, explore")
+    parser.add_argument("--task", metavar="TASK_FILE",
+                        help="a .clare task file (required but for explore)")
     layer = parser.add_mutually_exclusive_group()
     layer.add_argument("--tracker", metavar="MODEL_DIR",
                        help="track the task with a distilled model instead of the DFA")
     layer.add_argument("--dfa", action="store_true", help="track the task with its DFA (default)")
     parser.add_argument("--team-events", choices=("on", "off"), default="on",
                         help="aggregate events over the proximity graph (default: on)")
-    parser.add_argument("--robots", type=int, default=3, metavar="N", help="robots (default 3)")
-    parser.add_argument("--episodes", type=int, required=True, metavar="N")
+    parser.add_argument("--robots", type=int, default=None, metavar="N",
+                        help="robots (default 3; explore: as trained)")
+    parser.add_argument("--episodes", type=int, default=None, metavar="N",
+                        help="episodes (required but for explore: default 100)")
     parser.add_argument("--horizon", type=int, default=None, metavar="STEPS",
                         help="fixed episode horizon (default: the scenario's)")
     parser.add_argument("--batch", type=int, default=500, metavar="ENVS",
@@ -45,7 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="chance per step that a carried flag is lost")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--instruction", metavar="TEXT",
-                        help="the sentence given to the tracker (default: the task's TASK)")
+                        help="the sentence given to the tracker (default: the task's TASK); "
+                             "explore: the operator's prompt every robot reads")
     parser.add_argument("--render", metavar="OUT", help="write the first episode as .gif/.mp4")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
     parser.add_argument("--policy", metavar="POLICY_DIR",
@@ -54,6 +63,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--skills", choices=("oracle", "learned"), default=None,
                         help="oracle: scripted skills (the default without --policy); "
                              "learned: the --policy")
+    from clare.commands.explore_policy import add_simulate_arguments
+
+    add_simulate_arguments(parser)
 
 
 def _load_task(path: str):
@@ -73,7 +85,17 @@ def run(args: argparse.Namespace) -> int:
     from clare.policy.scenarios import scenario_class
     from clare.policy.tracking import load_tracker
 
+    if args.scenario == "explore":
+        from clare.commands import explore_policy
+
+        return explore_policy.simulate(args)
     cls = scenario_class(args.scenario)
+    if not args.task:
+        raise UsageError(f"--task is required for scenario {args.scenario!r}")
+    if args.episodes is None:
+        raise UsageError(f"--episodes is required for scenario {args.scenario!r}")
+    if args.robots is None:
+        args.robots = 3
     if not 1 <= args.robots <= 16:
         raise UsageError(f"--robots must be in 1..16, got {args.robots}")
     if args.episodes < 1:

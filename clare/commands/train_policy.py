@@ -1,5 +1,7 @@
 """``clare train-policy``: train the learned multi-task policy with MAPPO (thesis 4.3, 4.7).
 
+    clare train-policy explore [--side S] [--language on|off] ... -o DIR --budget S
+
     clare train-policy SCENARIO --task T... --tracker MODEL_DIR -o DIR
         [--budget S] [--frames N] [--iterations N] [--device cpu|cuda] [--seed N]
         [--envs N] [--critic mappo|ippo] [--hidden N] [--baseline vanilla|shaped] [--resume]
@@ -10,6 +12,8 @@ Sub-task segments of every (task, sub-task) pair, TorchRL ClipPPOLoss + GAE
 checkpoints (``policy.safetensors`` + ``policy.json``), ``curve.csv`` and ``curve.png`` in DIR.
 ``--workers N`` collects in N Ray workers (TorchRL's ``RayCollector``,
 :mod:`clare.policy.ray_collect`) on a local Ray, or on the cluster at ``--address``.
+``explore`` (thesis 3.4) trains the exploration policy on generated sentences instead, with no
+task file and no tracker (:mod:`clare.commands.explore_policy`).
 """
 
 from __future__ import annotations
@@ -25,11 +29,14 @@ HELP = "train the learned sub-task policy with MAPPO (TorchRL)"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from clare.policy.scenarios import NAMES
 
-    parser.add_argument("scenario", metavar="SCENARIO", help=f"one of: {', '.join(NAMES)}")
-    parser.add_argument("--task", required=True, nargs="+", metavar="TASK_FILE",
-                        help="the .clare task files to train on (all their sub-tasks)")
-    parser.add_argument("--tracker", required=True, metavar="MODEL_DIR",
-                        help="the distilled tracker whose hidden state conditions the policy")
+    parser.add_argument("scenario", metavar="SCENARIO",
+                        help=f"one of: {', '.join(NAMES)}, explore")
+    parser.add_argument("--task", nargs="+", metavar="TASK_FILE",
+                        help="the .clare task files to train on (all their sub-tasks; "
+                             "required but for explore)")
+    parser.add_argument("--tracker", metavar="MODEL_DIR",
+                        help="the distilled tracker whose hidden state conditions the policy "
+                             "(required but for explore)")
     from clare.commands.options import add_out
 
     add_out(parser, "DIR", "the policy directory to write", required=True, dest="output")
@@ -73,6 +80,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--resume", action="store_true",
                         help="continue the run checkpointed in DIR")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    from clare.commands.explore_policy import add_train_arguments
+
+    add_train_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -82,7 +92,14 @@ def run(args: argparse.Namespace) -> int:
     from clare.policy.scenarios import scenario_class
     from clare.policy.tracking import load_tracker
 
+    if args.scenario == "explore":
+        from clare.commands import explore_policy
+
+        return explore_policy.train(args)
     scenario_class(args.scenario)
+    for flag, value in (("--task", args.task), ("--tracker", args.tracker)):
+        if not value:
+            raise UsageError(f"{flag} is required for scenario {args.scenario!r}")
     args.horizon_given = args.horizon is not None
     if args.horizon is None:
         args.horizon = 100

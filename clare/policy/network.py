@@ -22,6 +22,14 @@ scenario as +1 / -1 (:func:`env_action`), and the grip location's bias starts at
 (1.5: P(release) = 1.5% a step at the initial scale), so a robot holds what it touches until
 it learns where to let go. ``grip="box"``: the raw value (checkpoints written before this).
 
+The map head (``NetConfig.window`` > 0; the exploration policy of thesis 3.4): the last
+``2 window^2`` observation features are the robot's local two-channel map window u_i (the
+``explore`` scenario puts it there), encoded by :class:`MapHead` (one 3x3 convolution, flatten,
+a linear projection: equations 3.10-3.12) into c_i; the encoder of step 1 then reads
+x_i = [c_i || o_i] (o_i the other local observations), so the GAT, the concatenation with h
+(here the sentence embedding g) and the head are the same modules as the sub-task policy's.
+The critic reads the raw observation (window flattened) as before.
+
 Critic: centralised (MAPPO: every robot's value reads all robots' observations and h) or
 decentralised (IPPO: its own only). Both are TorchRL TensorDict modules over the group
 ``robot``: keys ``("robot", "observation")``, ``("robot", "h")`` -> ``("robot", "loc")``,
@@ -61,6 +69,10 @@ class NetConfig:
     max_scale: float | None = 1.0
     grip: str = "sign"  # "sign": hold intent thresholded at 0 (module docstring) | "box": raw
     grip_bias: float = 1.5  # initial location of the grip dimension ("sign" only)
+    #: the side L of the local map window at the observation's end (0: no map head)
+    window: int = 0
+    conv: int = 8  # N_conv of equation 3.10
+    map_dim: int = 32  # d_h of equation 3.12
 
     def __post_init__(self) -> None:
         if self.critic not in ("mappo", "ippo"):
@@ -72,6 +84,14 @@ class NetConfig:
         if self.max_scale is not None and self.max_scale - self.min_scale <= scale.INITIAL:
             raise SimulationError(f"max_scale ({self.max_scale}) must exceed min_scale + log 2, "
                                   "the initial scale")
+        if self.window < 0 or (self.window and self.obs_dim <= 2 * self.window ** 2):
+            raise SimulationError(f"a {self.window}x{self.window} two-channel map window does "
+                                  f"not fit a {self.obs_dim}-d observation")
+
+    @property
+    def map_features(self) -> int:
+        """Observation features that are the map window (2 L^2; 0 without a map head)."""
+        return 2 * self.window ** 2
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -113,6 +133,24 @@ def _mlp(sizes: list[int], act=nn.Tanh) -> nn.Sequential:
     return nn.Sequential(*layers[:-1])
 
 
+class MapHead(nn.Module):
+    """The CNN head of thesis 3.4.2: (..., 2 L^2) flattened windows -> (..., d_h), by
+    W = Conv3x3(u) (N_conv x L x L, padding 1), w = Flatten(W), c = W_lin w + b_lin
+    (equations 3.10-3.12)."""
+
+    def __init__(self, window: int, conv: int, out: int) -> None:
+        super().__init__()
+        self.window = window
+        self.conv = nn.Conv2d(2, conv, kernel_size=3, padding=1)
+        self.lin = nn.Linear(conv * window * window, out)
+
+    def forward(self, u: torch.Tensor) -> torch.Tensor:
+        lead = u.shape[:-1]
+        x = u.reshape(-1, 2, self.window, self.window)
+        w = self.conv(x).flatten(1)
+        return self.lin(w).reshape(*lead, -1)
+
+
 class ActorNet(nn.Module):
     """(obs (..., N, F), h (..., N, H)) -> (loc, scale), each (..., N, action_dim)."""
 
@@ -122,7 +160,9 @@ class ActorNet(nn.Module):
 
         self.cfg = cfg
         d = cfg.hidden
-        self.encoder = _mlp([cfg.obs_dim, d, d])
+        self.map = MapHead(cfg.window, cfg.conv, cfg.map_dim) if cfg.window else None
+        enc_in = cfg.obs_dim - cfg.map_features + (cfg.map_dim if cfg.window else 0)
+        self.encoder = _mlp([enc_in, d, d])
         self.gnn = GATv2Conv(d, d // cfg.heads, heads=cfg.heads, add_self_loops=False) \
             if cfg.gnn else None
         head_in = d + (d if cfg.gnn else 0) + cfg.h_dim
@@ -135,7 +175,11 @@ class ActorNet(nn.Module):
         lead = obs.shape[:-2]
         n = obs.shape[-2]
         x = obs.reshape(-1, n, obs.shape[-1])
-        e = torch.tanh(self.encoder(x))
+        feats = x
+        if self.map is not None:  # x_i = [c_i || o_i] (thesis 3.4.3)
+            k = self.cfg.map_features
+            feats = torch.cat([self.map(x[..., -k:]), x[..., :-k]], -1)
+        e = torch.tanh(self.encoder(feats))
         parts = [e]
         if self.gnn is not None:
             edges = radius_graph(x[..., :2], self.cfg.radius)

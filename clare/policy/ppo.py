@@ -146,6 +146,21 @@ def _restore_optimizer(opt: torch.optim.Optimizer, flat: dict[str, torch.Tensor]
     opt.load_state_dict(sd)
 
 
+def make_env(env_cfg, automata, tracker, reward, seed: int, device: torch.device):
+    """The environment a config names: :class:`~clare.policy.explore_env.ExploreEnv` for an
+    :class:`~clare.policy.explore_env.ExploreEnvConfig` (the exploration policy, thesis 3.4:
+    whole episodes, no automaton, h the sentence embedding), else
+    :class:`~clare.policy.rl_env.SubtaskEnv` (sub-task segments, thesis 4.3)."""
+    from clare.policy.explore_env import ExploreEnv, ExploreEnvConfig
+
+    if isinstance(env_cfg, ExploreEnvConfig):
+        if automata or tracker is not None:
+            raise SimulationError("the explore policy trains on no task and no tracker")
+        return ExploreEnv(env_cfg, reward, seed=seed, device=device)
+    return SubtaskEnv(env_cfg, automata, tracker, reward or RewardConfig(), seed=seed,
+                      device=device)
+
+
 class Trainer:
     """State of one training run (networks, optimiser, env, curve)."""
 
@@ -156,7 +171,6 @@ class Trainer:
 
         self.ppo = ppo
         self.env_cfg = env_cfg
-        self.reward_cfg = reward or RewardConfig()
         self.device = torch.device(ppo.device)
         if self.device.type == "cuda" and not torch.cuda.is_available():
             raise SimulationError("--device cuda: no CUDA device is available")
@@ -166,12 +180,12 @@ class Trainer:
         torch.manual_seed(ppo.seed)
         np.random.seed(ppo.seed)
         random.seed(ppo.seed)
-        self.env = SubtaskEnv(env_cfg, automata, tracker, self.reward_cfg, seed=ppo.seed,
-                              device=self.device)
-        sc = self.env.worlds[0].sc
+        self.env = make_env(env_cfg, automata, tracker, reward, ppo.seed, self.device)
+        self.reward_cfg = self.env.reward_cfg
         self.net_cfg = NetConfig(obs_dim=self.env.obs_dim, h_dim=self.env.h_dim,
-                                 n_robots=env_cfg.robots, radius=sc.COMM_RADIUS,
-                                 **(net_overrides or {}))
+                                 n_robots=env_cfg.robots, radius=self.env.comm_radius,
+                                 **{**getattr(self.env, "net_defaults", {}),
+                                    **(net_overrides or {})})
         self.actor, self.critic = build(self.net_cfg)
         self.actor.to(self.device)
         self.critic.to(self.device)
@@ -193,6 +207,9 @@ class Trainer:
         self.tracker = tracker
         self.remote = None  # the RayCollection of ppo.workers, started by the first collect
         if ppo.workers is not None:
+            if not isinstance(self.env, SubtaskEnv):
+                raise SimulationError("--workers collects sub-task segments only",
+                                      hint="train the explore policy in this process")
             if env_cfg.n_envs % ppo.workers:
                 raise SimulationError(f"{env_cfg.n_envs} worlds per task do not split over "
                                       f"{ppo.workers} workers",

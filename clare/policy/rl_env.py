@@ -200,6 +200,7 @@ class SubtaskEnv:
         sc = self.worlds[0].sc
         self.obs_dim = int(sc.observation(sc.robots[0]).shape[-1])
         self.n_worlds = cfg.n_envs * len(automata)
+        self.comm_radius = float(sc.COMM_RADIUS)  # the policy graph's radius
 
     # -- segments ----------------------------------------------------------------------------
 

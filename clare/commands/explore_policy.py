@@ -1,0 +1,149 @@
+"""The ``explore`` branches of ``clare train-policy`` and ``clare simulate`` (thesis 3.4, 3.5.2).
+
+    clare train-policy explore [--side S] [--robots N] [--language on|off] [--encoder NAME]
+        [--window L] [--pool N] [--envs N] [--horizon STEPS] -o DIR
+        (--budget S | --frames N | --iterations N) [--seed N] [--resume]
+    clare simulate explore --policy DIR [--instruction TEXT] [--episodes N]
+        [--heatmap OUT.png] [--robots N] [--horizon STEPS] [--json]
+
+Training is issue 7's PPO (:func:`clare.policy.ppo.train`) on
+:class:`~clare.policy.explore_env.ExploreEnv` with the map-head actor
+(:class:`~clare.policy.network.MapHead`); simulation is
+:func:`clare.policy.explore_sim.evaluate` and a coverage heat map.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from clare.errors import UsageError
+
+SCENARIO = "explore"
+#: options of the automaton-driven scenarios that mean nothing to ``explore``
+_TRAIN_ONLY_TASKS = ("task", "tracker", "baseline", "workers", "address")
+_SIM_ONLY_TASKS = ("task", "tracker", "dfa", "render", "skills", "drop_prob", "comm_radius")
+
+
+def add_train_arguments(parser: argparse.ArgumentParser) -> None:
+    g = parser.add_argument_group("explore (thesis 3.4)")
+    g.add_argument("--side", type=float, default=2.0, metavar="S",
+                   help="explore: arena side, the map size (default 2.0)")
+    g.add_argument("--language", choices=("on", "off"), default="on",
+                   help="explore: off = the no-prompt baseline (no heading reward, g = 0)")
+    g.add_argument("--encoder", default=None, metavar="NAME",
+                   help="explore: sentence encoder (default all-MiniLM-L6-v2; hash-32 for "
+                        "smoke runs)")
+    g.add_argument("--window", type=int, default=3, metavar="L",
+                   help="explore: local map window side (odd, default 3)")
+    g.add_argument("--pool", type=int, default=256, metavar="N",
+                   help="explore: sentence-label pairs the episodes draw from (default 256)")
+
+
+def _reject(args: argparse.Namespace, names: tuple[str, ...]) -> None:
+    for name in names:
+        if getattr(args, name, None):
+            flag = "--" + name.replace("_", "-")
+            raise UsageError(f"{flag} does not apply to the explore scenario",
+                             hint="explore trains on generated sentences, not a task file")
+
+
+def _positive(pairs) -> None:
+    for flag, v in pairs:
+        if v is not None and v <= 0:
+            raise UsageError(f"{flag} must be > 0, got {v}")
+
+
+def train(args: argparse.Namespace) -> int:
+    """``clare train-policy explore``."""
+    from clare.distill.encoders import DEFAULT_ENCODER
+    from clare.errors import SimulationError
+    from clare.policy.explore_env import ExploreEnvConfig
+    from clare.policy.ppo import PPOConfig
+    from clare.policy.ppo import train as ppo_train
+
+    _reject(args, _TRAIN_ONLY_TASKS)
+    if args.budget is None and args.frames is None and args.iterations is None:
+        raise UsageError("give --budget, --frames or --iterations")
+    _positive((("--budget", args.budget), ("--frames", args.frames),
+               ("--iterations", args.iterations), ("--envs", args.envs),
+               ("--steps", args.steps), ("--horizon", args.horizon),
+               ("--epochs", args.epochs), ("--minibatch", args.minibatch),
+               ("--pool", args.pool), ("--window", args.window)))
+    if not 0.5 <= args.side <= 20:
+        raise UsageError(f"--side must be in [0.5, 20], got {args.side}")
+    if args.window % 2 == 0:
+        raise UsageError(f"--window must be odd, got {args.window}")
+    out = Path(args.output)
+    if args.resume and not (out / "policy.json").is_file():
+        raise UsageError(f"--resume: no checkpoint in {out}")
+    if not args.resume and (out / "policy.json").is_file():
+        raise UsageError(f"{out} already holds a policy", hint="use --resume or a new -o")
+    try:
+        env_cfg = ExploreEnvConfig(robots=args.robots, n_envs=args.envs,
+                                   horizon=args.horizon or 200, side=args.side,
+                                   window=args.window, language=args.language == "on",
+                                   encoder=args.encoder or DEFAULT_ENCODER, pool=args.pool)
+    except SimulationError as err:
+        raise UsageError(err.message, hint=err.hint) from None
+    ppo = PPOConfig(steps=args.steps, lr=args.lr, epochs=args.epochs, minibatch=args.minibatch,
+                    iterations=args.iterations, frames=args.frames, budget_s=args.budget,
+                    seed=args.seed, device=args.device)
+    result = ppo_train([], None, out, env_cfg, ppo, net_overrides={"critic": args.critic},
+                       resume=args.resume, progress=not args.quiet)
+    last = result.curve[-1] if result.curve else {}
+    print(f"trained {result.iterations} iterations, {result.frames} frames in "
+          f"{result.wall_s:.0f} s ({result.frames_per_s:.0f} frames/s); last iteration: "
+          f"mean reward {last.get('reward_mean', float('nan')):.3f}, "
+          f"{last.get('segments', 0)} episodes ended, "
+          f"{last.get('segment_success', float('nan')):.2f} of them found every target")
+    print(f"  policy in {out}/policy.safetensors, curve in {out}/curve.png")
+    return 0
+
+
+def add_simulate_arguments(parser: argparse.ArgumentParser) -> None:
+    g = parser.add_argument_group("explore (thesis 3.5.2)")
+    g.add_argument("--heatmap", default="coverage.png", metavar="OUT.png",
+                   help="explore: where to write the coverage heat map (default coverage.png)")
+
+
+def simulate(args: argparse.Namespace) -> int:
+    """``clare simulate explore``."""
+    from clare.errors import SimulationError
+    from clare.policy.explore_sim import evaluate, write_heatmap
+    from clare.policy.learned import LearnedPolicy
+
+    _reject(args, _SIM_ONLY_TASKS)
+    if not args.policy:
+        raise UsageError("simulate explore needs --policy DIR (from `clare train-policy "
+                         "explore`)")
+    episodes = 100 if args.episodes is None else args.episodes
+    _positive((("--episodes", episodes), ("--batch", args.batch), ("--horizon", args.horizon)))
+    if args.robots is not None and not 1 <= args.robots <= 16:
+        raise UsageError(f"--robots must be in 1..16, got {args.robots}")
+    if args.instruction is not None and not args.instruction.strip():
+        raise UsageError("--instruction is empty")
+    if Path(args.heatmap).suffix.lower() != ".png":
+        raise UsageError(f"cannot write a heat map to {args.heatmap!r}", hint="give a .png name")
+    policy = LearnedPolicy.load(args.policy)
+    if policy.meta.get("scenario") != SCENARIO:
+        raise SimulationError(f"the policy in {args.policy} was trained on "
+                              f"{policy.meta.get('scenario')!r}, not on 'explore'")
+    result = evaluate(policy, episodes, instruction=args.instruction, batch=args.batch,
+                      seed=args.seed, robots=args.robots, horizon=args.horizon)
+    path = write_heatmap(result, args.heatmap)
+    out = result.to_json()
+    out["heatmap"] = str(path)
+    if args.json:
+        json.dump(out, sys.stdout, indent=2)
+        print()
+        return 0
+    print(f"explore: {out['episodes']} episodes, "
+          f"instruction={args.instruction or '(each label its own sentence)'}")
+    print(f"  episode length     mean {out['length_mean']:.1f}, "
+          f"median {out['length_median']:.0f} (horizon {out['horizon']})")
+    print(f"  found every target {out['found_rate']:.3f}")
+    print(f"  heat map           {path}")
+    return 0

@@ -1,0 +1,144 @@
+"""Evaluating a trained exploration policy (thesis 3.5.2): episode lengths and coverage.
+
+:func:`evaluate` runs ``episodes`` episodes of the policy's ``explore`` environment (the
+configuration stored in its ``policy.json``) with deterministic actions (tanh of the TanhNormal's
+location), in rounds of at most ``batch`` parallel worlds; every world of a round runs one episode
+(its later restarts are not counted, so short episodes are not over-sampled). Each episode's
+length is the step it found all its instructed targets, or the horizon. Coverage counts, per map
+cell, the robot-steps spent there (all robots of the counted episodes), divided by the number of
+episodes: the heat maps of figures 3.7/3.8 (:func:`write_heatmap`).
+
+With ``instruction`` every robot reads that sentence's embedding (the targets still spawn from
+the pool's labels: the heat map shows where the sentence sends the team); without it each episode
+reads its own label's generated sentence.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from clare.errors import SimulationError
+
+
+@dataclass(frozen=True)
+class ExploreEval:
+    """Per-episode lengths and successes, and the mean coverage per cell (grid x grid)."""
+
+    lengths: np.ndarray
+    found: np.ndarray
+    coverage: np.ndarray
+    instruction: str | None
+    horizon: int
+
+    @property
+    def mean_length(self) -> float:
+        return float(self.lengths.mean())
+
+    def to_json(self) -> dict:
+        return {"episodes": int(len(self.lengths)), "instruction": self.instruction,
+                "horizon": self.horizon, "length_mean": self.mean_length,
+                "length_median": float(np.median(self.lengths)),
+                "found_rate": float(self.found.mean()),
+                "coverage": np.round(self.coverage, 4).tolist()}
+
+
+def env_config(meta: dict, **overrides):
+    """The :class:`~clare.policy.explore_env.ExploreEnvConfig` stored in a policy's metadata,
+    with ``overrides`` (None values ignored)."""
+    from clare.policy.explore_env import ExploreEnvConfig
+
+    if meta.get("scenario") != "explore":
+        raise SimulationError(f"this policy was trained on {meta.get('scenario')!r}, "
+                              "not on 'explore'")
+    try:
+        cfg = ExploreEnvConfig(**meta["env"])
+    except (KeyError, TypeError) as err:
+        raise SimulationError(f"the policy's explore environment is unreadable ({err})") \
+            from None
+    return replace(cfg, **{k: v for k, v in overrides.items() if v is not None})
+
+
+@torch.no_grad()
+def evaluate(policy, episodes: int, instruction: str | None = None, batch: int = 100,
+             seed: int = 0, **overrides) -> ExploreEval:
+    """Run ``episodes`` episodes of a :class:`~clare.policy.learned.LearnedPolicy` (module
+    docstring); ``overrides``: fields of the environment config (robots, horizon, side, ...)."""
+    from clare.explore.rewards import RewardConfig
+    from clare.policy.explore_env import ExploreEnv
+
+    if episodes < 1 or batch < 1:
+        raise SimulationError("episodes and batch must be >= 1")
+    base = env_config(policy.meta, **overrides)
+    dev = next(policy.actor.parameters()).device
+    torch.manual_seed(seed)
+    lengths: list[np.ndarray] = []
+    found: list[np.ndarray] = []
+    try:
+        reward = RewardConfig(**policy.meta.get("reward", {}))
+    except TypeError as err:
+        raise SimulationError(f"the policy's reward config is unreadable ({err})") from None
+    width = min(batch, episodes)
+    env = ExploreEnv(replace(base, n_envs=width), reward, seed=seed, instruction=instruction)
+    if env.obs_dim != policy.config.obs_dim or env.h_dim != policy.config.h_dim:
+        raise SimulationError(
+            f"the policy reads {policy.config.obs_dim}-d observations and "
+            f"{policy.config.h_dim}-d sentences, the environment gives {env.obs_dim} and "
+            f"{env.h_dim}", hint="run it with the robots and window it was trained with")
+    g = env.sc.grid
+    visits = np.zeros(g * g)
+    left = episodes
+    while left > 0:
+        obs = env.reset()
+        live = torch.arange(width) < left  # the last round counts only its first worlds
+        counted = live.clone()
+        length = torch.full((width,), base.horizon, dtype=torch.long)
+        ok = torch.zeros(width, dtype=torch.bool)
+        while bool(live.any()):
+            action = policy.act(obs["observation"].to(dev), obs["h"].to(dev)).cpu()
+            cells = env.sc.cells(env.sc.robot_pos())  # where the robots act this step
+            visits += np.bincount(cells[live].flatten().numpy(), minlength=g * g)
+            nxt = env.step(action)
+            ended = live & (nxt["terminated"] | nxt["truncated"])
+            length = torch.where(ended, nxt["length"], length)
+            ok = ok | (ended & nxt["terminated"])
+            live = live & ~ended
+            obs = nxt
+        lengths.append(length[counted].numpy())
+        found.append(ok[counted].numpy())
+        left -= int(counted.sum())
+    cov = (visits / episodes).reshape(g, g)
+    return ExploreEval(np.concatenate(lengths), np.concatenate(found), cov, instruction,
+                       base.horizon)
+
+
+def write_heatmap(result: ExploreEval, path: str | Path, title: str = "") -> Path:
+    """The coverage grid as a PNG heat map (row 0 the north, as the ROI grids are drawn)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise SimulationError(f"cannot write a heat map to {str(path)!r}",
+                              hint="give a .png name")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(4.2, 3.8))
+    im = ax.imshow(result.coverage, cmap="viridis", origin="upper")
+    fig.colorbar(im, ax=ax, label="robot-steps per episode")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    text = title or (result.instruction or "the generator's sentences")
+    ax.set_title(f"{text[:60]}\n{len(result.lengths)} episodes, mean length "
+                 f"{result.mean_length:.1f}", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+__all__ = ["ExploreEval", "env_config", "evaluate", "write_heatmap"]
