@@ -62,11 +62,20 @@ def env_config(meta: dict, **overrides):
     return replace(cfg, **{k: v for k, v in overrides.items() if v is not None})
 
 
-@torch.no_grad()
 def evaluate(policy, episodes: int, instruction: str | None = None, batch: int = 100,
-             seed: int = 0, **overrides) -> ExploreEval:
+             seed: int = 0, threads: int = 1, **overrides) -> ExploreEval:
     """Run ``episodes`` episodes of a :class:`~clare.policy.learned.LearnedPolicy` (module
-    docstring); ``overrides``: fields of the environment config (robots, horizon, side, ...)."""
+    docstring) on ``threads`` torch threads (one, like training: small tensors on a shared
+    CPU run many times slower on several); ``overrides``: fields of the environment config
+    (robots, horizon, side, ...)."""
+    from clare.threads import torch_threads
+
+    with torch_threads(threads), torch.no_grad():
+        return _evaluate(policy, episodes, instruction, batch, seed, overrides)
+
+
+def _evaluate(policy, episodes: int, instruction: str | None, batch: int, seed: int,
+              overrides: dict) -> ExploreEval:
     from clare.explore.rewards import RewardConfig
     from clare.policy.explore_env import ExploreEnv
 

@@ -1,0 +1,112 @@
+"""A probe of thesis figure 3.6: episode length of the exploration policy with and without language.
+
+For each map side, trains two exploration policies with the same PPO, network, seed and frame
+budget (32 worlds x 32 steps an iteration, 4 epochs, minibatch 256, horizon 200, 3 robots,
+the CLI's defaults otherwise): one reading the label's sentence
+(``language=True``: heading reward of eq. 3.5 and g = E(c)), one without (``language=False``:
+no heading term, g = 0), then evaluates each on the same number of episodes (deterministic
+actions, the policy's own pool of generated train-lexicon sentences and their labels), and an
+untrained policy (language on) as the reference of "no learning". Prints a table and the ratio
+off/on of the mean episode length, writes every number to ``--json``::
+
+    nice -n 15 python benchmarks/explore_fig3_6.py --sides 1.0 2.0 --frames 60000 \\
+        --episodes 500 --seeds 0 1 2 --out /tmp/fig3_6 --json /tmp/fig3_6/results.json
+
+Each policy is also evaluated on the same number of episodes whose sentences come from the
+held-out templates and lexicon (``split="heldout"``: unseen phrasing, other labels).
+
+A probe, not the figure: few seeds, a frame budget far below a converged run, the encoder
+all-MiniLM-L6-v2 (not GTE-Large).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+
+def run(side: float, language: bool, frames: int, args, out: Path, seed: int) -> dict:
+    from clare.distill.encoders import DEFAULT_ENCODER
+    from clare.policy.explore_env import ExploreEnvConfig
+    from clare.policy.explore_sim import evaluate
+    from clare.policy.learned import LearnedPolicy
+    from clare.policy.ppo import PPOConfig, train
+
+    name = f"side{side:g}_{'lang' if language else 'nolang'}" + \
+        ("" if frames else "_untrained") + f"_s{seed}"
+    d = out / name
+    cfg = ExploreEnvConfig(robots=args.robots, n_envs=args.envs, horizon=args.horizon,
+                           side=side, language=language, encoder=args.encoder or DEFAULT_ENCODER)
+    ppo = PPOConfig(steps=args.steps, epochs=args.epochs, minibatch=args.minibatch,
+                    frames=frames or None, iterations=None if frames else 0, seed=seed)
+    t0 = time.perf_counter()
+    r = train([], None, d, cfg, ppo, progress=False)
+    train_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    policy = LearnedPolicy.load(d)
+    ev = evaluate(policy, args.episodes, batch=args.batch, seed=seed + 7)
+    eval_s = time.perf_counter() - t0
+    # the same episodes' labels phrased by the held-out templates and lexicon (unseen phrasing)
+    held = evaluate(policy, args.episodes, batch=args.batch, seed=seed + 7, split="heldout")
+    row = {"side": side, "language": language, "seed": seed, "name": name, "frames": r.frames,
+           "train_s": round(train_s, 1), "frames_per_s": round(r.frames_per_s, 1),
+           "episodes": int(len(ev.lengths)), "length_mean": round(ev.mean_length, 2),
+           "length_median": float(__import__("numpy").median(ev.lengths)),
+           "found_rate": round(float(ev.found.mean()), 4), "eval_s": round(eval_s, 1),
+           "heldout_length_mean": round(held.mean_length, 2),
+           "heldout_found_rate": round(float(held.found.mean()), 4),
+           "last_reward": r.curve[-1]["reward_mean"] if r.curve else None}
+    print(json.dumps(row), flush=True)
+    return row
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sides", type=float, nargs="+", default=[1.0, 2.0])
+    ap.add_argument("--frames", type=int, default=60000)
+    ap.add_argument("--episodes", type=int, default=500)
+    ap.add_argument("--robots", type=int, default=3)
+    ap.add_argument("--envs", type=int, default=32)
+    ap.add_argument("--steps", type=int, default=32)
+    ap.add_argument("--epochs", type=int, default=4)
+    ap.add_argument("--minibatch", type=int, default=256)
+    ap.add_argument("--horizon", type=int, default=200)
+    ap.add_argument("--batch", type=int, default=250)
+    ap.add_argument("--encoder", default=None)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0])
+    ap.add_argument("--out", default="/tmp/explore_fig3_6")
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--no-untrained", action="store_true",
+                    help="skip the untrained reference policy")
+    args = ap.parse_args()
+    out = Path(args.out)
+    rows = []
+    for side in args.sides:
+        for seed in args.seeds:
+            if not args.no_untrained and seed == args.seeds[0]:
+                rows.append(run(side, True, 0, args, out, seed))
+            for language in (True, False):
+                rows.append(run(side, language, args.frames, args, out, seed))
+    print(f"\n{'side':>5} {'policy':<26} {'frames':>7} {'fps':>6} {'episodes':>8} "
+          f"{'len mean':>8} {'median':>6} {'found':>6} {'held-out len':>12}")
+    for r in rows:
+        print(f"{r['side']:>5g} {r['name']:<26} {r['frames']:>7} {r['frames_per_s']:>6.0f} "
+              f"{r['episodes']:>8} {r['length_mean']:>8.1f} {r['length_median']:>6.0f} "
+              f"{r['found_rate']:>6.3f} {r['heldout_length_mean']:>12.1f}")
+    for side in args.sides:
+        for seed in args.seeds:
+            on = next(r for r in rows if r["side"] == side and r["seed"] == seed
+                      and r["language"] and r["frames"])
+            off = next(r for r in rows if r["side"] == side and r["seed"] == seed
+                       and not r["language"])
+            print(f"side {side:g} seed {seed}: mean length without / with language = "
+                  f"{off['length_mean'] / on['length_mean']:.3f}")
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps({"args": vars(args), "rows": rows}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
