@@ -12,8 +12,11 @@ off/on of the mean episode length, writes every number to ``--json``::
     nice -n 15 python benchmarks/explore_fig3_6.py --sides 1.0 2.0 --frames 60000 \\
         --episodes 500 --seeds 0 1 2 --out /tmp/fig3_6 --json /tmp/fig3_6/results.json
 
-Each policy is also evaluated on the same number of episodes whose sentences come from the
-held-out templates and lexicon (``split="heldout"``: unseen phrasing, other labels).
+Each language policy is also evaluated on the same episodes (same seed, same labels, same
+spawns) with every label phrased by the held-out templates and lexicon instead (``split=
+"heldout"``, :func:`clare.explore.describe.rephrase`): unseen phrasing, nothing else changed.
+The summary quotes medians: without / with language per side and seed, and held-out / training
+phrasing.
 
 A probe, not the figure: few seeds, a frame budget far below a converged run, the encoder
 all-MiniLM-L6-v2 (not GTE-Large).
@@ -25,6 +28,8 @@ import argparse
 import json
 import time
 from pathlib import Path
+
+import numpy as np
 
 
 def run(side: float, language: bool, frames: int, args, out: Path, seed: int) -> dict:
@@ -48,16 +53,17 @@ def run(side: float, language: bool, frames: int, args, out: Path, seed: int) ->
     policy = LearnedPolicy.load(d)
     ev = evaluate(policy, args.episodes, batch=args.batch, seed=seed + 7)
     eval_s = time.perf_counter() - t0
-    # the same episodes' labels phrased by the held-out templates and lexicon (unseen phrasing)
-    held = evaluate(policy, args.episodes, batch=args.batch, seed=seed + 7, split="heldout")
     row = {"side": side, "language": language, "seed": seed, "name": name, "frames": r.frames,
            "train_s": round(train_s, 1), "frames_per_s": round(r.frames_per_s, 1),
            "episodes": int(len(ev.lengths)), "length_mean": round(ev.mean_length, 2),
-           "length_median": float(__import__("numpy").median(ev.lengths)),
+           "length_median": float(np.median(ev.lengths)),
            "found_rate": round(float(ev.found.mean()), 4), "eval_s": round(eval_s, 1),
-           "heldout_length_mean": round(held.mean_length, 2),
-           "heldout_found_rate": round(float(held.found.mean()), 4),
+           "heldout_length_median": None, "heldout_found_rate": None,
            "last_reward": r.curve[-1]["reward_mean"] if r.curve else None}
+    if language:  # the same episodes, the labels phrased by the held-out lexicon
+        held = evaluate(policy, args.episodes, batch=args.batch, seed=seed + 7, split="heldout")
+        row.update(heldout_length_median=float(np.median(held.lengths)),
+                   heldout_found_rate=round(float(held.found.mean()), 4))
     print(json.dumps(row), flush=True)
     return row
 
@@ -82,30 +88,36 @@ def main() -> None:
                     help="skip the untrained reference policy")
     args = ap.parse_args()
     out = Path(args.out)
-    rows = []
+    rows: list[dict] = []
     for side in args.sides:
         for seed in args.seeds:
+            runs = [(True, args.frames), (False, args.frames)]
             if not args.no_untrained and seed == args.seeds[0]:
-                rows.append(run(side, True, 0, args, out, seed))
-            for language in (True, False):
-                rows.append(run(side, language, args.frames, args, out, seed))
+                runs.insert(0, (True, 0))
+            for language, frames in runs:
+                rows.append(run(side, language, frames, args, out, seed))
+                if args.json:  # after every run: a cut run keeps what it measured
+                    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+                    Path(args.json).write_text(json.dumps({"args": vars(args), "rows": rows},
+                                                          indent=1))
     print(f"\n{'side':>5} {'policy':<26} {'frames':>7} {'fps':>6} {'episodes':>8} "
-          f"{'len mean':>8} {'median':>6} {'found':>6} {'held-out len':>12}")
+          f"{'median':>6} {'mean':>6} {'found':>6} {'held-out median':>15}")
     for r in rows:
+        held = "-" if r["heldout_length_median"] is None else f"{r['heldout_length_median']:g}"
         print(f"{r['side']:>5g} {r['name']:<26} {r['frames']:>7} {r['frames_per_s']:>6.0f} "
-              f"{r['episodes']:>8} {r['length_mean']:>8.1f} {r['length_median']:>6.0f} "
-              f"{r['found_rate']:>6.3f} {r['heldout_length_mean']:>12.1f}")
+              f"{r['episodes']:>8} {r['length_median']:>6g} {r['length_mean']:>6.1f} "
+              f"{r['found_rate']:>6.3f} {held:>15}")
+    print(f"\n{'side':>5} {'seed':>4} {'median with':>11} {'without':>7} {'without/with':>12} "
+          f"{'held-out':>8} {'held-out/train':>14}")
     for side in args.sides:
         for seed in args.seeds:
             on = next(r for r in rows if r["side"] == side and r["seed"] == seed
                       and r["language"] and r["frames"])
             off = next(r for r in rows if r["side"] == side and r["seed"] == seed
                        and not r["language"])
-            print(f"side {side:g} seed {seed}: mean length without / with language = "
-                  f"{off['length_mean'] / on['length_mean']:.3f}")
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps({"args": vars(args), "rows": rows}, indent=1))
+            a, b, h = on["length_median"], off["length_median"], on["heldout_length_median"]
+            print(f"{side:>5g} {seed:>4} {a:>11g} {b:>7g} {b / a:>12.3f} {h:>8g} "
+                  f"{h / a:>14.3f}")
 
 
 if __name__ == "__main__":

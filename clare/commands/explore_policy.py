@@ -21,10 +21,10 @@ from pathlib import Path
 
 from clare.errors import UsageError
 
-SCENARIO = "explore"
 #: options of the automaton-driven scenarios that mean nothing to ``explore``
-_TRAIN_ONLY_TASKS = ("task", "tracker", "baseline", "workers", "address")
-_SIM_ONLY_TASKS = ("task", "tracker", "dfa", "render", "skills", "drop_prob", "comm_radius")
+_TASK_TRAIN_OPTIONS = ("task", "tracker", "baseline", "workers", "address")
+_TASK_SIMULATE_OPTIONS = ("task", "tracker", "dfa", "render", "skills", "drop_prob",
+                          "comm_radius")
 
 
 def add_train_arguments(parser: argparse.ArgumentParser) -> None:
@@ -56,6 +56,21 @@ def _positive(pairs) -> None:
             raise UsageError(f"{flag} must be > 0, got {v}")
 
 
+def _same_environment(out: Path, env_cfg) -> None:
+    """``--resume`` continues a run only on the environment it was trained on."""
+    from dataclasses import asdict
+
+    from clare.policy.checkpoint import read_meta
+
+    stored = read_meta(out).get("env") or {}
+    diff = [f"{k} {stored.get(k)!r} -> {v!r}" for k, v in asdict(env_cfg).items()
+            if stored.get(k) != v]
+    if diff:
+        raise UsageError(f"--resume: {out} was trained on another explore environment "
+                         f"({', '.join(diff)})",
+                         hint="resume with the options of the original run, or use a new -o")
+
+
 def train(args: argparse.Namespace) -> int:
     """``clare train-policy explore``."""
     from clare.distill.encoders import DEFAULT_ENCODER
@@ -64,7 +79,7 @@ def train(args: argparse.Namespace) -> int:
     from clare.policy.ppo import PPOConfig
     from clare.policy.ppo import train as ppo_train
 
-    _reject(args, _TRAIN_ONLY_TASKS)
+    _reject(args, _TASK_TRAIN_OPTIONS)
     if args.budget is None and args.frames is None and args.iterations is None:
         raise UsageError("give --budget, --frames or --iterations")
     _positive((("--budget", args.budget), ("--frames", args.frames),
@@ -88,6 +103,8 @@ def train(args: argparse.Namespace) -> int:
                                    encoder=args.encoder or DEFAULT_ENCODER, pool=args.pool)
     except SimulationError as err:
         raise UsageError(err.message, hint=err.hint) from None
+    if args.resume:
+        _same_environment(out, env_cfg)
     ppo = PPOConfig(steps=args.steps, lr=args.lr, epochs=args.epochs, minibatch=args.minibatch,
                     iterations=args.iterations, frames=args.frames, budget_s=args.budget,
                     seed=args.seed, device=args.device)
@@ -112,10 +129,10 @@ def add_simulate_arguments(parser: argparse.ArgumentParser) -> None:
 def simulate(args: argparse.Namespace) -> int:
     """``clare simulate explore``."""
     from clare.errors import SimulationError
-    from clare.policy.explore_sim import evaluate, write_heatmap
+    from clare.policy.explore_sim import evaluate, heatmap_path, write_heatmap
     from clare.policy.learned import LearnedPolicy
 
-    _reject(args, _SIM_ONLY_TASKS)
+    _reject(args, _TASK_SIMULATE_OPTIONS)
     if not args.policy:
         raise UsageError("simulate explore needs --policy DIR (from `clare train-policy "
                          "explore`)")
@@ -125,15 +142,14 @@ def simulate(args: argparse.Namespace) -> int:
         raise UsageError(f"--robots must be in 1..16, got {args.robots}")
     if args.instruction is not None and not args.instruction.strip():
         raise UsageError("--instruction is empty")
-    if Path(args.heatmap).suffix.lower() != ".png":
-        raise UsageError(f"cannot write a heat map to {args.heatmap!r}", hint="give a .png name")
+    try:
+        heatmap = heatmap_path(args.heatmap)
+    except SimulationError as err:  # before the episodes run: bad usage
+        raise UsageError(err.message, hint=err.hint) from None
     policy = LearnedPolicy.load(args.policy)
-    if policy.meta.get("scenario") != SCENARIO:
-        raise SimulationError(f"the policy in {args.policy} was trained on "
-                              f"{policy.meta.get('scenario')!r}, not on 'explore'")
     result = evaluate(policy, episodes, instruction=args.instruction, batch=args.batch,
                       seed=args.seed, robots=args.robots, horizon=args.horizon)
-    path = write_heatmap(result, args.heatmap)
+    path = write_heatmap(result, heatmap)
     out = result.to_json()
     out["heatmap"] = str(path)
     if args.json:

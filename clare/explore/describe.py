@@ -27,7 +27,7 @@ import json
 import random
 import re
 from collections.abc import Iterable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from clare.distill.sentences import Dedupe, Split, _h, cut_lists, dump_jsonl
@@ -483,6 +483,21 @@ def generate(n: int, split: str = "train", seed: int = 0, cut: ExploreSplit | No
     return out
 
 
+def rephrase(records: Iterable[ExploreSentence], split: str = "heldout", seed: int = 0,
+             cut: ExploreSplit | None = None) -> list[ExploreSentence]:
+    """The same labels described again from the ``split`` part of ``cut`` (deterministic in
+    the records, split, seed and cut): a paired probe of unseen phrasing, where only the words
+    change and every label (so every episode it sets up) stays as it was."""
+    cut = cut or make_split(seed)
+    lex = cut.part(split)
+    rng = random.Random(_h("explore-rephrase", seed, cut.seed, split))
+    out = []
+    for r in records:
+        text, template, used = describe(r.explore_label, rng, lex)
+        out.append(replace(r, text=text, split=split, template=template, lexicon=used))
+    return out
+
+
 def generate_dataset(n: int, n_heldout: int, seed: int = 0, heldout: float = 0.3,
                      n_val: int = 0, val: float = 0.3) -> list[ExploreSentence]:
     """``n`` training and ``n_heldout`` held-out (test) pairs (module docstring); with ``n_val``
@@ -537,4 +552,4 @@ def load_jsonl(path: str | Path) -> list[ExploreSentence]:
 
 __all__ = ["COLOURS", "CONFIDENCES", "COUNTS", "SIZE_LABELS", "ExploreSentence", "ExploreSplit",
            "describe", "generate", "generate_dataset", "load_jsonl", "make_split",
-           "position_form", "validation_split", "write_jsonl"]
+           "position_form", "rephrase", "validation_split", "write_jsonl"]

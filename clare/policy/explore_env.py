@@ -42,7 +42,7 @@ class ExploreEnvConfig:
     language: bool = True
     encoder: str = "all-MiniLM-L6-v2"
     pool: int = 256  # sentence-label pairs the episodes draw from
-    split: str = "train"  # the generator's lexicon part the sentences come from
+    split: str = "train"  # the lexicon part that phrases the pool's labels (sentence_pool)
     sentence_seed: int = 0
     distractors: int = 3
 
@@ -58,12 +58,17 @@ class ExploreEnvConfig:
 
 
 def sentence_pool(cfg: ExploreEnvConfig) -> list:
-    """The ``pool`` sentence-label pairs of the config's lexicon part (deterministic)."""
-    from clare.explore.describe import generate
+    """The ``pool`` sentence-label pairs (deterministic): the training lexicon's; with
+    ``split="heldout"`` the same labels phrased by the held-out templates and lexicon
+    (:func:`clare.explore.describe.rephrase`), so that an evaluation at the same seed runs the
+    same episodes and only the words differ (the unseen-phrasing probe of issue 13)."""
+    from clare.explore.describe import generate, rephrase
 
-    records = generate(cfg.pool, cfg.split, cfg.sentence_seed)
+    records = generate(cfg.pool, "train", cfg.sentence_seed)
     if not records:
         raise SimulationError("the sentence generator gave no sentences")
+    if cfg.split == "heldout":
+        records = rephrase(records, "heldout", cfg.sentence_seed)
     return records
 
 
@@ -111,6 +116,15 @@ class ExploreEnv:
         #: the network settings this environment needs (the Trainer's defaults)
         self.net_defaults = {"window": cfg.window, "action_dim": 2, "grip": "box"}
         self.t = torch.zeros(cfg.n_envs, dtype=torch.long, device=self.device)
+        self.reseed(seed)
+
+    def reseed(self, seed: int) -> None:
+        """Restart every random draw of the episodes (labels, spawns) at ``seed``: the next
+        :meth:`reset` sets up the same worlds for every environment reseeded alike, whatever
+        the policy and the sentences (a paired comparison). VMAS keeps one random state for
+        all its environments: reseed right before the reset."""
+        self.env.seed(seed)
+        self.sc.reseed(seed)
 
     def _gather(self) -> dict[str, torch.Tensor]:
         obs = torch.stack([self.sc.observation(r) for r in self.sc.robots], dim=1)

@@ -6,7 +6,10 @@ location), in rounds of at most ``batch`` parallel worlds; every world of a roun
 (its later restarts are not counted, so short episodes are not over-sampled). Each episode's
 length is the step it found all its instructed targets, or the horizon. Coverage counts, per map
 cell, the robot-steps spent there (all robots of the counted episodes), divided by the number of
-episodes: the heat maps of figures 3.7/3.8 (:func:`write_heatmap`).
+episodes: the heat maps of figures 3.7/3.8 (:func:`write_heatmap`). Round ``k`` reseeds the
+episodes at ``seed + k`` (:meth:`~clare.policy.explore_env.ExploreEnv.reseed`), so two policies
+(with and without language) or two phrasings evaluated at one seed meet the same worlds: their
+lengths compare episode by episode.
 
 With ``instruction`` every robot reads that sentence's embedding (the targets still spawn from
 the pool's labels: the heat map shows where the sentence sends the team); without it each episode
@@ -83,7 +86,6 @@ def _evaluate(policy, episodes: int, instruction: str | None, batch: int, seed: 
         raise SimulationError("episodes and batch must be >= 1")
     base = env_config(policy.meta, **overrides)
     dev = next(policy.actor.parameters()).device
-    torch.manual_seed(seed)
     lengths: list[np.ndarray] = []
     found: list[np.ndarray] = []
     try:
@@ -99,8 +101,10 @@ def _evaluate(policy, episodes: int, instruction: str | None, batch: int, seed: 
             f"{env.h_dim}", hint="run it with the robots and window it was trained with")
     g = env.sc.grid
     visits = np.zeros(g * g)
-    left = episodes
+    left, rnd = episodes, 0
     while left > 0:
+        env.reseed(seed + rnd)  # every round's worlds the same for any policy and sentences
+        rnd += 1
         obs = env.reset()
         live = torch.arange(width) < left  # the last round counts only its first worlds
         counted = live.clone()
@@ -124,6 +128,15 @@ def _evaluate(policy, episodes: int, instruction: str | None, batch: int, seed: 
                        base.horizon)
 
 
+def heatmap_path(path: str | Path) -> Path:
+    """``path`` as a heat map's file name (SimulationError unless it ends in .png)."""
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise SimulationError(f"cannot write a heat map to {str(path)!r}",
+                              hint="give a .png name")
+    return path
+
+
 def write_heatmap(result: ExploreEval, path: str | Path, title: str = "") -> Path:
     """The coverage grid as a PNG heat map (row 0 the north, as the ROI grids are drawn)."""
     import matplotlib
@@ -131,10 +144,7 @@ def write_heatmap(result: ExploreEval, path: str | Path, title: str = "") -> Pat
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    path = Path(path)
-    if path.suffix.lower() != ".png":
-        raise SimulationError(f"cannot write a heat map to {str(path)!r}",
-                              hint="give a .png name")
+    path = heatmap_path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(4.2, 3.8))
     im = ax.imshow(result.coverage, cmap="viridis", origin="upper")
@@ -150,4 +160,4 @@ def write_heatmap(result: ExploreEval, path: str | Path, title: str = "") -> Pat
     return path
 
 
-__all__ = ["ExploreEval", "env_config", "evaluate", "write_heatmap"]
+__all__ = ["ExploreEval", "env_config", "evaluate", "heatmap_path", "write_heatmap"]

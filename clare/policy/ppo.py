@@ -184,8 +184,7 @@ class Trainer:
         self.reward_cfg = self.env.reward_cfg
         self.net_cfg = NetConfig(obs_dim=self.env.obs_dim, h_dim=self.env.h_dim,
                                  n_robots=env_cfg.robots, radius=self.env.comm_radius,
-                                 **{**getattr(self.env, "net_defaults", {}),
-                                    **(net_overrides or {})})
+                                 **{**self.env.net_defaults, **(net_overrides or {})})
         self.actor, self.critic = build(self.net_cfg)
         self.actor.to(self.device)
         self.critic.to(self.device)

@@ -201,6 +201,7 @@ class SubtaskEnv:
         self.obs_dim = int(sc.observation(sc.robots[0]).shape[-1])
         self.n_worlds = cfg.n_envs * len(automata)
         self.comm_radius = float(sc.COMM_RADIUS)  # the policy graph's radius
+        self.net_defaults: dict = {}  # network settings this environment needs (none)
 
     # -- segments ----------------------------------------------------------------------------
 

@@ -36,6 +36,20 @@ def test_heldout_and_train_sentences_share_no_template_and_no_lexicon_entry(data
     assert not templates["train"] & templates["heldout"]
 
 
+def test_rephrase_keeps_every_label_and_uses_only_the_heldout_words():
+    train = describe.generate(200, "train", seed=0)
+    held = describe.rephrase(train, "heldout", seed=0)
+    assert [r.label for r in held] == [r.label for r in train]
+    assert all(r.split == "heldout" for r in held)
+    used_train = {x for r in train for x in r.lexicon}
+    used_held = {x for r in held for x in r.lexicon}
+    assert used_held and not used_train & used_held
+    assert not {r.template.split("/")[0] for r in train} & \
+        {r.template.split("/")[0] for r in held}
+    assert [r.text for r in describe.rephrase(train, "heldout", seed=0)] == \
+        [r.text for r in held]  # deterministic
+
+
 def test_split_differs_by_seed_and_is_deterministic():
     assert make_split(1) == make_split(1)
     assert make_split(1).heldout != make_split(2).heldout

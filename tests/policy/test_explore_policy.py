@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 import torch
+from ppo_loss import descend, rollout_loss
 
 from clare.cli import main
 from clare.policy.explore_env import ExploreEnv, ExploreEnvConfig, embed
@@ -68,6 +69,25 @@ def test_adapter_gives_each_world_its_label_sentence_and_truncates_at_the_horizo
     assert nxt["length"].tolist() == [2, 2, 2, 2] and env.t.tolist() == [0, 0, 0, 0]
 
 
+def test_heldout_episodes_are_the_training_episodes_in_other_words():
+    train = ExploreEnv(ENV, seed=3)
+    held = ExploreEnv(ExploreEnvConfig(**{**ENV.__dict__, "split": "heldout"}), seed=5)
+    assert [r.label for r in held.records] == [r.label for r in train.records]
+    assert all(a.text != b.text for a, b in zip(held.records, train.records, strict=True))
+    held.reset()  # any history before the reseed (spawn and label draws)
+    held.step(torch.ones(4, 2, 2))
+    train.reseed(7)
+    a = train.reset()
+    held.reseed(7)
+    b = held.reset()
+    assert torch.equal(train.sc.label_idx, held.sc.label_idx)
+    assert torch.equal(train.sc.target_pos, held.sc.target_pos)  # the same worlds
+    assert torch.equal(a["observation"], b["observation"])
+    assert not torch.allclose(a["h"], b["h"])  # read in other words
+    train.reseed(8)
+    assert not torch.equal(train.reset()["observation"], a["observation"])
+
+
 def test_without_language_the_policy_reads_no_sentence():
     env = ExploreEnv(ExploreEnvConfig(**{**ENV.__dict__, "language": False}), seed=0)
     out = env.reset()
@@ -77,25 +97,13 @@ def test_without_language_the_policy_reads_no_sentence():
 def test_tiny_ppo_on_explore_lowers_the_loss_and_trains_the_map_head():
     trainer = Trainer([], None, ENV, _ppo(lr=3e-3), net_overrides=NET)
     assert trainer.net_cfg.window == 3 and trainer.net_cfg.action_dim == 2
-    data, _, _ = trainer.collect()
-    with torch.no_grad():
-        trainer.loss.value_estimator(data, params=trainer.loss.critic_network_params,
-                                     target_params=trainer.loss.target_critic_network_params)
-    flat = data.reshape(-1)
-
-    def total():
-        p = trainer.loss(flat)
-        return p["loss_objective"] + p["loss_critic"] + p["loss_entropy"]
-
+    total = rollout_loss(trainer)
     before = float(total())
     conv = trainer.actor.module[0].module.map.conv.weight
     trainer.opt.zero_grad()
     total().backward()
     assert conv.grad is not None and float(conv.grad.abs().sum()) > 0
-    for _ in range(30):
-        trainer.opt.zero_grad()
-        total().backward()
-        trainer.opt.step()
+    descend(trainer, total)
     assert float(total()) < before - 0.1 * abs(before)
 
 
@@ -169,6 +177,32 @@ def test_cli_trains_explore_and_simulate_writes_the_heat_map(tmp_path, capsys):
 def test_explore_bad_usage_exits_2(argv, capsys):
     assert main(argv) == 2
     assert "error" in capsys.readouterr().err.lower()
+
+
+def test_resuming_on_another_environment_exits_2(saved, tmp_path, capsys):
+    import shutil
+
+    _, out = saved
+    run = tmp_path / "run"
+    shutil.copytree(out, run)
+    base = ["train-policy", "explore", "--robots", "2", "--envs", "4", "--encoder", "hash-32",
+            "--pool", "12", "--horizon", "30", "-o", str(run), "--iterations", "3", "--resume",
+            "-q"]
+    assert main(base + ["--side", "2.0"]) == 2
+    assert "side 1.0 -> 2.0" in capsys.readouterr().err
+
+
+def test_simulating_a_policy_of_another_scenario_is_refused(saved, tmp_path, capsys):
+    import shutil
+
+    _, out = saved
+    other = tmp_path / "other"
+    shutil.copytree(out, other)
+    meta = json.loads((other / "policy.json").read_text())
+    (other / "policy.json").write_text(json.dumps({**meta, "scenario": "four_flags"}))
+    rc = main(["simulate", "explore", "--policy", str(other), "--episodes", "1",
+               "--heatmap", str(tmp_path / "h.png")])
+    assert rc == 1 and "not on 'explore'" in capsys.readouterr().err
 
 
 def test_simulating_a_missing_policy_is_a_clear_error(tmp_path, capsys):

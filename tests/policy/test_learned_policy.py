@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 import torch
 from handmade import TASKS, task
+from ppo_loss import descend, rollout_loss
 
 from clare.cli import main
 from clare.errors import SerializationError, SimulationError
@@ -228,21 +229,9 @@ def test_train_policy_defaults_take_enough_gradient_steps():
 
 def test_tiny_ppo_lowers_the_loss(tracker, tasks):
     trainer = Trainer(tasks, tracker, ENV, _ppo(lr=3e-3), net_overrides=NET)
-    data, _, _ = trainer.collect()
-    with torch.no_grad():
-        trainer.loss.value_estimator(data, params=trainer.loss.critic_network_params,
-                                     target_params=trainer.loss.target_critic_network_params)
-    flat = data.reshape(-1)
-
-    def total():
-        p = trainer.loss(flat)
-        return p["loss_objective"] + p["loss_critic"] + p["loss_entropy"]
-
+    total = rollout_loss(trainer)
     before = float(total())
-    for _ in range(30):
-        trainer.opt.zero_grad()
-        total().backward()
-        trainer.opt.step()
+    descend(trainer, total)
     assert float(total()) < before - 0.1 * abs(before)
 
 

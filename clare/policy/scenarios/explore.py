@@ -92,6 +92,11 @@ class Scenario(EventScenario):
         self._rng = np.random.default_rng(0)
         return world
 
+    def reseed(self, seed: int) -> None:
+        """Restart the spawn generator (the ROI prior's and the distractors' draws) at
+        ``seed``; the label draws are VMAS's (``Environment.seed``)."""
+        self._rng = np.random.default_rng(seed)
+
     # -- reset ---------------------------------------------------------------------------
 
     def reset_world_at(self, env_index: int | None = None):
