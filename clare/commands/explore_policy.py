@@ -97,10 +97,11 @@ def train(args: argparse.Namespace) -> int:
     if not args.resume and (out / "policy.json").is_file():
         raise UsageError(f"{out} already holds a policy", hint="use --resume or a new -o")
     try:
-        env_cfg = ExploreEnvConfig(robots=args.robots, n_envs=args.envs,
-                                   horizon=args.horizon or 200, side=args.side,
+        given = {"horizon": args.horizon} if args.horizon is not None else {}
+        env_cfg = ExploreEnvConfig(robots=args.robots, n_envs=args.envs, side=args.side,
                                    window=args.window, language=args.language == "on",
-                                   encoder=args.encoder or DEFAULT_ENCODER, pool=args.pool)
+                                   encoder=args.encoder or DEFAULT_ENCODER, pool=args.pool,
+                                   **given)
     except SimulationError as err:
         raise UsageError(err.message, hint=err.hint) from None
     if args.resume:

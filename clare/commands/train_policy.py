@@ -54,7 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="steps per world per iteration (default 32)")
     parser.add_argument("--horizon", type=int, default=None, metavar="STEPS",
                         help="segment horizon (default 100; a baseline's episodes: the "
-                             "scenario's horizon)")
+                             "scenario's horizon; explore: the episode horizon, default 200)")
     parser.add_argument("--epochs", type=int, default=10, metavar="N",
                         help="PPO epochs per iteration (default 10)")
     parser.add_argument("--minibatch", type=int, default=128, metavar="N",
