@@ -86,7 +86,8 @@ def train(args: argparse.Namespace) -> int:
                ("--iterations", args.iterations), ("--envs", args.envs),
                ("--steps", args.steps), ("--horizon", args.horizon),
                ("--epochs", args.epochs), ("--minibatch", args.minibatch),
-               ("--pool", args.pool), ("--window", args.window)))
+               ("--pool", args.pool), ("--window", args.window),
+               ("--hidden", args.hidden)))
     if not 0.5 <= args.side <= 20:
         raise UsageError(f"--side must be in [0.5, 20], got {args.side}")
     if args.window % 2 == 0:
@@ -109,7 +110,10 @@ def train(args: argparse.Namespace) -> int:
     ppo = PPOConfig(steps=args.steps, lr=args.lr, epochs=args.epochs, minibatch=args.minibatch,
                     iterations=args.iterations, frames=args.frames, budget_s=args.budget,
                     seed=args.seed, device=args.device)
-    result = ppo_train([], None, out, env_cfg, ppo, net_overrides={"critic": args.critic},
+    net = {"critic": args.critic}
+    if args.hidden is not None:
+        net["hidden"] = args.hidden
+    result = ppo_train([], None, out, env_cfg, ppo, net_overrides=net,
                        resume=args.resume, progress=not args.quiet)
     last = result.curve[-1] if result.curve else {}
     print(f"trained {result.iterations} iterations, {result.frames} frames in "

@@ -148,10 +148,12 @@ def test_cli_trains_explore_and_simulate_writes_the_heat_map(tmp_path, capsys):
     pol = tmp_path / "pol"
     rc = main(["train-policy", "explore", "--side", "1.0", "--robots", "2", "--envs", "4",
                "--steps", "8", "--epochs", "1", "--minibatch", "32", "--encoder", "hash-32",
-               "--pool", "8", "--horizon", "20", "-o", str(pol), "--iterations", "2", "-q"])
+               "--pool", "8", "--horizon", "20", "-o", str(pol), "--iterations", "2", "-q",
+               "--hidden", "16"])
     assert rc == 0
     assert (pol / "curve.csv").is_file() and (pol / "curve.png").is_file()
-    assert json.loads((pol / "policy.json").read_text())["env"]["side"] == 1.0
+    meta = json.loads((pol / "policy.json").read_text())
+    assert meta["env"]["side"] == 1.0 and meta["net"]["hidden"] == 16
     capsys.readouterr()
     png = tmp_path / "cov.png"
     rc = main(["simulate", "explore", "--policy", str(pol), "--instruction", INSTRUCTION,
