@@ -100,6 +100,10 @@ def _policy(policy_dir: Path, manifest: dict[str, Any], tolerance: float,
 
     pol = LearnedPolicy.load(policy_dir)
     cfg = pol.config.to_json()
+    if cfg.get("window"):
+        raise ExportError(f"{policy_dir}: an exploration policy (its map head, thesis 3.4) "
+                          "cannot be exported yet; only sub-task policies can",
+                          hint="run it with `clare simulate explore --policy`")
     if int(cfg["h_dim"]) != int(manifest["model"]["dim"]):
         raise ExportError(f"{policy_dir}: the policy reads h of size {cfg['h_dim']}, the "
                           f"tracker's is {manifest['model']['dim']}",

@@ -16,7 +16,7 @@ from clare.export import ExportError, export
 from clare.runtime import Bundle
 
 
-def _policy_dir(tmp_path, tiny_model, h_dim=32, gnn=True, seed=0, max_scale=1.0):
+def _policy_dir(tmp_path, tiny_model, h_dim=32, gnn=True, seed=0, max_scale=1.0, window=0):
     from clare.distill.tracker import Tracker
     from clare.policy.checkpoint import save_policy
     from clare.policy.network import ActorNet, NetConfig
@@ -25,11 +25,11 @@ def _policy_dir(tmp_path, tiny_model, h_dim=32, gnn=True, seed=0, max_scale=1.0)
     torch.manual_seed(seed)
     automata = Tracker.load(tiny_model).automata()
     cfg = NetConfig(obs_dim=9, h_dim=h_dim, hidden=16, heads=2, n_robots=3, gnn=gnn,
-                    radius=0.5, max_scale=max_scale)
+                    radius=0.5, max_scale=max_scale, window=window)
     actor = ActorNet(cfg)
     weights = {f"actor.{k}": v for k, v in actor.state_dict().items()}
     weights |= {f"htab.{k}": torch.randn(a.num_states, h_dim) for k, a in enumerate(automata)}
-    out = tmp_path / f"policy-{h_dim}-{gnn}-{max_scale}"
+    out = tmp_path / f"policy-{h_dim}-{gnn}-{max_scale}-{window}"
     save_policy(out, weights, {"scenario": "flag_return", "tasks": _task_info(automata),
                                "net": cfg.to_json()})
     return out, actor
@@ -158,6 +158,13 @@ def test_both_scale_mappings_export_with_the_torch_actors_scale(tiny_model, smal
             got = Bundle.load(out, engine=engine).policy.run(obs, h)[2]
             np.testing.assert_allclose(got, want.numpy(), atol=1e-5, rtol=1e-5)
         assert (want[..., 2] > 2).all() == (max_scale is None)  # raw 8: beyond the bound
+
+
+def test_an_exploration_policy_is_refused_clearly(tiny_model, small_parity, tmp_path):
+    pdir, _ = _policy_dir(tmp_path, tiny_model, window=1)
+    with pytest.raises(ExportError, match="exploration policy"):
+        export(tiny_model, tmp_path / "b", small_parity, policy_dir=pdir)
+    assert not (tmp_path / "b").exists()
 
 
 def test_a_policy_of_another_tracker_size_is_refused(tiny_model, small_parity, tmp_path):
