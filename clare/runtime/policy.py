@@ -139,7 +139,10 @@ class NumpyPolicy:
             out = np.logaddexp(np.float32(0), raw)
             out += self.min_scale
             return out.astype(np.float32, copy=False)
-        out = np.exp(-(raw + self.scale_shift))
+        out = raw + self.scale_shift
+        np.clip(out, np.float32(-60), np.float32(60), out=out)  # exp without overflow
+        np.negative(out, out=out)
+        np.exp(out, out=out)
         out += np.float32(1)
         np.divide(self.scale_span, out, out=out)  # (max - min) sigmoid(raw + shift)
         out += self.min_scale
@@ -184,7 +187,7 @@ class NumpyPolicy:
             n = len(obs)
             heads, c = self.heads, self.c
             hc = heads * c
-            lr = x @ self.w_lr  # W_l for every robot, W_r for all: one product for a team
+            lr = x @ self.w_lr  # [W_l | W_r] of every robot (W_r of the targets' rows used)
             lr += self.b_lr
             xl = lr[:, :hc]  # [N, hc]
             s = lr[:b, None, hc:] + xl[None]  # [B, N, hc]
