@@ -6,7 +6,7 @@ automaton left the state towards acceptance, or world success in an accepting st
 regressed, or timed out::
 
     python benchmarks/policy_subtasks.py --policy runs/ff-policy --tracker runs/ff-model \\
-        --envs 32 --steps 300
+        --envs 32 --steps 300 [--option drop_prob=0]
 """
 
 from __future__ import annotations
@@ -29,7 +29,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=300)
     p.add_argument("--seed", type=int, default=123)
     p.add_argument("--json", default=None)
+    p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                   help="a scenario keyword (a float), e.g. drop_prob=0: is the policy or the "
+                   "world's random drop what ends a carry?")
     args = p.parse_args(argv)
+    options = tuple((k, float(v)) for k, v in (o.split("=", 1) for o in args.option))
     from clare.dsl import load_task
     from clare.policy.learned import LearnedPolicy
     from clare.policy.rl_env import EnvConfig, SubtaskEnv
@@ -43,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     env_meta = meta["env"]
     cfg = EnvConfig(meta["scenario"], robots=meta["robots"], n_envs=args.envs,
                     horizon=env_meta["horizon"], mode=env_meta["mode"],
-                    conditioning=env_meta["conditioning"])
+                    conditioning=env_meta["conditioning"], options=options)
     env = SubtaskEnv(cfg, tasks, load_tracker(args.tracker), seed=args.seed)
     out = env.reset()
     counts: dict[str, Counter] = {}

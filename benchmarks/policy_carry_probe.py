@@ -1,0 +1,78 @@
+"""Why a trained four-flags policy's ``switch`` (carry) segments regress (deterministic actions).
+
+Runs the training environment (:class:`clare.policy.rl_env.SubtaskEnv`) with tanh(location)
+actions and, at every regress of a ``switch`` segment, asks who held the key flag just before
+the step and with which grip intent: *held, grip hold* means the flag stayed carried and the
+regress is some robot losing ``found_<key>`` (out of sight of the flag and out of the carrier's
+connected component, since team events are ``any`` over it); *nobody held it* means it had
+already been dropped or never picked up; *released* is the carrier letting go::
+
+    python benchmarks/policy_carry_probe.py --policy runs/ff-policy --tracker runs/ff-model \\
+        [--drop-prob 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+from pathlib import Path
+
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--policy", required=True)
+    p.add_argument("--tracker", required=True)
+    p.add_argument("--envs", type=int, default=32)
+    p.add_argument("--steps", type=int, default=300)
+    p.add_argument("--seed", type=int, default=123)
+    p.add_argument("--drop-prob", type=float, default=None,
+                   help="the world's random drop per step (default: the scenario's)")
+    args = p.parse_args(argv)
+    from clare.dsl import load_task
+    from clare.policy.learned import LearnedPolicy
+    from clare.policy.rl_env import EnvConfig, SubtaskEnv
+    from clare.policy.tracking import load_tracker
+
+    torch.set_num_threads(1)
+    torch.manual_seed(args.seed)
+    pol = LearnedPolicy.load(args.policy)
+    meta = pol.meta
+    if meta["scenario"] != "four_flags":
+        raise SystemExit("policy_carry_probe: a four_flags policy is needed")
+    tasks = [load_task(ROOT / "examples" / "tasks" / f"{t['name']}.clare") for t in meta["tasks"]]
+    opts = () if args.drop_prob is None else (("drop_prob", args.drop_prob),)
+    cfg = EnvConfig(meta["scenario"], robots=meta["robots"], n_envs=args.envs,
+                    horizon=meta["env"]["horizon"], options=opts)
+    env = SubtaskEnv(cfg, tasks, load_tracker(args.tracker), seed=args.seed)
+    out = env.reset()
+    ends: Counter = Counter()
+    for _ in range(args.steps):
+        action = pol.act(out["observation"], out["h"])  # the grip as the world gets it, +-1
+        before = [(w.names[int(w.which[e])], int(w.sc.flags.carrier[e, w.sc.key]))
+                  for w in env.worlds for e in range(len(w.which))]
+        out = env.step(action)
+        for i, (sub, carrier) in enumerate(before):
+            if sub != "switch":
+                continue
+            if out["success"][i]:
+                ends["forward"] += 1
+            elif out["terminated"][i]:
+                if carrier < 0:
+                    ends["regress: nobody held the key flag"] += 1
+                elif float(action[i, carrier, 2]) > 0:
+                    ends["regress: the carrier held it (a robot lost sight)"] += 1
+                else:
+                    ends["regress: the carrier released it"] += 1
+            elif out["truncated"][i]:
+                ends["timeout"] += 1
+    for k, v in sorted(ends.items()):
+        print(f"{k:<52} {v:5d}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
