@@ -8,46 +8,24 @@ connected component, since team events are ``any`` over it); *nobody held it* me
 already been dropped or never picked up; *released* is the carrier letting go::
 
     python benchmarks/policy_carry_probe.py --policy runs/ff-policy --tracker runs/ff-model \\
-        [--drop-prob 0]
+        [--option drop_prob=0]
 """
 
 from __future__ import annotations
 
 import argparse
 from collections import Counter
-from pathlib import Path
 
-import torch
-
-ROOT = Path(__file__).resolve().parents[1]
+from policy_subtasks import arguments, training_env  # a script beside this one
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--policy", required=True)
-    p.add_argument("--tracker", required=True)
-    p.add_argument("--envs", type=int, default=32)
-    p.add_argument("--steps", type=int, default=300)
-    p.add_argument("--seed", type=int, default=123)
-    p.add_argument("--drop-prob", type=float, default=None,
-                   help="the world's random drop per step (default: the scenario's)")
+    arguments(p)
     args = p.parse_args(argv)
-    from clare.dsl import load_task
-    from clare.policy.learned import LearnedPolicy
-    from clare.policy.rl_env import EnvConfig, SubtaskEnv
-    from clare.policy.tracking import load_tracker
-
-    torch.set_num_threads(1)
-    torch.manual_seed(args.seed)
-    pol = LearnedPolicy.load(args.policy)
-    meta = pol.meta
-    if meta["scenario"] != "four_flags":
+    pol, env = training_env(args)
+    if pol.meta["scenario"] != "four_flags":
         raise SystemExit("policy_carry_probe: a four_flags policy is needed")
-    tasks = [load_task(ROOT / "examples" / "tasks" / f"{t['name']}.clare") for t in meta["tasks"]]
-    opts = () if args.drop_prob is None else (("drop_prob", args.drop_prob),)
-    cfg = EnvConfig(meta["scenario"], robots=meta["robots"], n_envs=args.envs,
-                    horizon=meta["env"]["horizon"], options=opts)
-    env = SubtaskEnv(cfg, tasks, load_tracker(args.tracker), seed=args.seed)
     out = env.reset()
     ends: Counter = Counter()
     for _ in range(args.steps):

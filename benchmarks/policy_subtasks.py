@@ -21,19 +21,19 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def arguments(p: argparse.ArgumentParser) -> None:
+    """The options this probe shares with ``policy_carry_probe.py``."""
     p.add_argument("--policy", required=True)
     p.add_argument("--tracker", required=True)
     p.add_argument("--envs", type=int, default=32)
     p.add_argument("--steps", type=int, default=300)
     p.add_argument("--seed", type=int, default=123)
-    p.add_argument("--json", default=None)
     p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
-                   help="a scenario keyword (a float), e.g. drop_prob=0: is the policy or the "
-                   "world's random drop what ends a carry?")
-    args = p.parse_args(argv)
-    options = tuple((k, float(v)) for k, v in (o.split("=", 1) for o in args.option))
+                   help="a scenario keyword (a float), e.g. drop_prob=0")
+
+
+def training_env(args: argparse.Namespace):
+    """The policy of ``--policy`` and its training environment (same segment rules), seeded."""
     from clare.dsl import load_task
     from clare.policy.learned import LearnedPolicy
     from clare.policy.rl_env import EnvConfig, SubtaskEnv
@@ -45,10 +45,19 @@ def main(argv: list[str] | None = None) -> int:
     meta = policy.meta
     tasks = [load_task(ROOT / "examples" / "tasks" / f"{t['name']}.clare") for t in meta["tasks"]]
     env_meta = meta["env"]
+    options = tuple((k, float(v)) for k, v in (o.split("=", 1) for o in args.option))
     cfg = EnvConfig(meta["scenario"], robots=meta["robots"], n_envs=args.envs,
                     horizon=env_meta["horizon"], mode=env_meta["mode"],
                     conditioning=env_meta["conditioning"], options=options)
-    env = SubtaskEnv(cfg, tasks, load_tracker(args.tracker), seed=args.seed)
+    return policy, SubtaskEnv(cfg, tasks, load_tracker(args.tracker), seed=args.seed)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    arguments(p)
+    p.add_argument("--json", default=None)
+    args = p.parse_args(argv)
+    policy, env = training_env(args)
     out = env.reset()
     counts: dict[str, Counter] = {}
 
