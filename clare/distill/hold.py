@@ -21,6 +21,9 @@ The training sentences themselves grow with ``DataConfig.engine_sentences``:
 :func:`with_engine` adds the sentence engine's (:mod:`.sentences`) *training* split to every
 task and sub-task of a paraphrase set, dropping any sentence that is an exact or near duplicate
 (same content words) of one of the set's held-out sentences, so nothing held out is trained on.
+The engine rewrites every training sentence of a label, not only its canonical one, the ``n``
+shared evenly, so that the added sentences carry the shapes of the hand-written ones too, not
+only the description's in many words.
 """
 
 from __future__ import annotations
@@ -110,10 +113,16 @@ def with_engine(a: Automaton, p: ParaphraseSet, n: int, seed: int = 0) -> Paraph
         held |= {engine.near_key(t) for t in texts}
 
     def more(state: str | None, text: str, have: tuple[str, ...]) -> tuple[str, ...]:
-        new = engine.generate(engine.Label(name, state, text), n, "train", seed, cut)
-        seen = {t.lower() for t in have}
-        keep = [s.text for s in new
-                if engine.near_key(s.text) not in held and s.text.lower() not in seen]
+        seeds = list(dict.fromkeys((text, *have)))
+        keys = {engine.near_key(t) for t in have} | held
+        keep: list[str] = []
+        for i, seed_text in enumerate(seeds):
+            k = n // len(seeds) + (i < n % len(seeds))
+            for s in engine.generate(engine.Label(name, state, seed_text), k, "train", seed, cut):
+                key = engine.near_key(s.text)
+                if key not in keys:
+                    keys.add(key)
+                    keep.append(s.text)
         return (*have, *keep)
 
     states = {s.name: more(s.name, s.description or s.name.replace("_", " "),

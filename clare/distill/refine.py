@@ -19,8 +19,10 @@ A round:
    ``weight`` > 0 that fraction of the batches is drawn from them alone instead.
 3. **train** ``steps`` more steps (the held-out validation walks are untouched; model selection
    within the round is on them, as in the first fit). If the held-out walks' state or task
-   accuracy ends lower than before the round, the round's starting weights are restored and the
-   loop stops (recorded as ``reverted``).
+   accuracy ends lower than before the round, the round's starting weights are restored
+   (recorded as ``reverted``) and the loop goes on with Adam's step lowered
+   (:meth:`~clare.distill.train.Trainer.lower_step`), or stops once the training config's
+   ``lr_drops`` are spent.
 
 The loop stops when a check finds nothing, after ``rounds`` rounds, or when the wall-clock budget
 would be exceeded. Every round is recorded (:func:`refine`'s return value goes into the model's
@@ -328,11 +330,17 @@ def refine(
         if (after["state_acc"], after["task_acc"]) < (before["state_acc"], before["task_acc"]):
             # never trade held-out walks for counterexamples: keep the round's starting weights
             trainer.net.load_state_dict(saved)
+            trainer.best_state = saved
             entry["reverted"] = {"val_state_acc": after["state_acc"],
                                  "val_task_acc": after["task_acc"]}
+            if run.lr_drops >= trainer.config.lr_drops:
+                say(f"refine round {r}: held-out walks got worse ({after['state_acc']:.4%}); "
+                    "reverted to the round's starting weights")
+                break
+            # the round's steps were too large: the next round goes on with smaller ones
+            trainer.lower_step(entry["reverted"])
             say(f"refine round {r}: held-out walks got worse ({after['state_acc']:.4%}); "
-                "reverted to the round's starting weights")
-            break
+                f"reverted, going on with the step lowered to {entry['reverted']['lr']:.2g}")
     bar.close()
     final = record["rounds"][-1]
     record["passed"] = final["failing_words"] == 0

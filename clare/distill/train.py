@@ -28,8 +28,11 @@ over every step of every walk (the start step included), u_t = [alpha_j || q_t] 
   (BCE on sigmoid(M(g_t)), or MSE), weighted by ``aux_weight``. M is never updated.
 - **Validation** every ``eval_every`` steps on the dataset's held-out splits; the kept model is the
   one with the lowest loss on ``val`` (held-out walks); training stops early once ``val`` has been
-  perfect with loss below :data:`STOP_LOSS` for ``patience`` evaluations, or has not improved for
-  ``patience`` evaluations, or at ``max_steps`` / the wall-clock ``budget``.
+  perfect with loss below :data:`STOP_LOSS` for ``patience`` evaluations, or at ``max_steps`` /
+  the wall-clock ``budget``. A plateau (``patience`` evaluations without improvement) first
+  restores the best weights and halves Adam's step (``lr_drops`` times, ``lr_factor``): at a
+  fixed step the held-out loss of the late run swings by 10x between evaluations, so stopping
+  there kept an early, noisy optimum. After the last drop a plateau stops the run.
 - **Reproducible**: one seed drives the dataset, the initial weights and every batch, grounding
   and sentence draw (a ``torch.Generator``), with deterministic algorithms and a fixed thread
   count; the same seed and step count give the same weights, bit for bit.
@@ -85,6 +88,11 @@ class TrainConfig:
     budget: float | None = None
     eval_every: int = 100
     patience: int = 5
+    #: on a plateau (``patience`` evaluations without a better ``val`` loss) the best weights
+    #: are restored and the step multiplied by ``lr_factor``, at most ``lr_drops`` times, before
+    #: the run stops for want of improvement (0: stop at the first plateau, as before)
+    lr_drops: int = 3
+    lr_factor: float = 0.5
     grounding: float = 0.25
     decoder_hidden: int = 256
     threads: int = 1
@@ -105,6 +113,8 @@ class TrainConfig:
             raise DistillError("weight_decay, init_weight and reject_weight must be >= 0")
         if self.batch_size < 1 or self.max_steps < 0 or self.eval_every < 1:
             raise DistillError("batch_size, eval_every must be >= 1 and max_steps >= 0")
+        if self.lr_drops < 0 or not 0.0 < self.lr_factor < 1.0:
+            raise DistillError("lr_drops must be >= 0 and 0 < lr_factor < 1")
 
     def to_dict(self) -> dict[str, object]:
         return asdict(self)
@@ -116,6 +126,8 @@ class TrainConfig:
             d.pop(k)
         if d["reject_weight"] == 1.0:  # the default: checkpoints from before it existed resume
             d.pop("reject_weight")
+        for k in ("lr_drops", "lr_factor"):  # how a plateau is met, not what is learned
+            d.pop(k)
         return d
 
 
@@ -226,6 +238,8 @@ class Run:
     perfect_streak: int = 0
     history: list | None = None
     stopped: str = ""
+    #: plateaus met so far by lowering the step (``TrainConfig.lr_drops``)
+    lr_drops: int = 0
 
 
 class Trainer:
@@ -408,6 +422,18 @@ class Trainer:
 
     # -- evaluation --------------------------------------------------------------------------
 
+    def lower_step(self, entry: dict) -> None:
+        """A plateau: go back to the best weights and take smaller steps from there (the step
+        is recorded in ``entry``)."""
+        run = self.run
+        if self.best_state is not None:
+            self.net.load_state_dict(self.best_state)
+        for group in self.opt.param_groups:
+            group["lr"] *= self.config.lr_factor
+        run.lr_drops += 1
+        run.evals_since_best = 0
+        entry["lr"] = self.opt.param_groups[0]["lr"]
+
     @torch.no_grad()
     def evaluate(self, name: str, chunk: int = 2048) -> dict[str, float]:
         """Loss and accuracies of the current model on one held-out split."""
@@ -488,7 +514,10 @@ class Trainer:
         if run.perfect_streak >= c.patience:
             run.stopped = "converged"
         elif run.evals_since_best >= c.patience and run.best_step >= 0 and run.step > 0:
-            run.stopped = "no_improvement"
+            if run.lr_drops < c.lr_drops:
+                self.lower_step(entry)
+            else:
+                run.stopped = "no_improvement"
         if bar is not None:
             bar.set_postfix(loss=f"{train_loss:.4f}", val=f"{val['loss']:.4f}",
                             acc=f"{val['state_acc']:.4f}")

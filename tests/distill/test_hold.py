@@ -74,3 +74,27 @@ def test_dwell_walks_are_batched_apart_and_never_grounded():
     _, _, events, ground, _, _, _ = trainer._batch()
     assert events.shape[1] <= 20 and bool(ground.any())  # the others are grounded as before
     assert torch.isfinite(torch.tensor(trainer.train_step()))
+
+
+def test_engine_sentences_are_rewrites_of_every_training_sentence_not_only_the_description():
+    """Rewrites of the description alone are one sentence shape in many words; every hand-written
+    training sentence of the label seeds some of the added ones (its words outside the engine's
+    slots survive the rewrite)."""
+    import re
+
+    from clare.distill.paraphrases import find_file
+    from clare.distill.sentences import slots
+
+    from .conftest import TASKS
+
+    a = task("flag_defend")
+    p = load_paraphrases(a, find_file(TASKS / "flag_defend.clare"))
+    hand = p.states_train["defend_tight"]
+    assert len(hand) > 10  # the bundled paraphrase file's training list
+    added = with_engine(a, p, 10 * len(hand), seed=0).states_train["defend_tight"][len(hand):]
+    added_words = [near_key(t) for t in added]
+    seeded = 0
+    for h in hand:
+        kept = near_key(re.sub(r"\{\d+\}", " ", slots(h)[0]))
+        seeded += bool(kept) and any(kept <= words for words in added_words)
+    assert seeded >= 0.8 * len(hand), (seeded, len(hand))

@@ -8,6 +8,7 @@ import copy
 
 import numpy as np
 import pytest
+import torch
 
 from clare.distill import dataset as ds_mod
 from clare.distill.encoders import HashingEncoder
@@ -88,3 +89,37 @@ def test_refinement_removes_the_counterexamples_of_drift_on_long_runs(blue_train
     assert record["added_walks"] == sum(r.get("added_walks", 0) for r in rounds) > 0
     assert trainer.run.step > 150
     assert len(trainer.train.lengths) == len(ds.splits["train"]) + record["added_walks"]
+
+
+def _force_a_bad_round(trainer, lr_drops):
+    """A copy of ``trainer`` whose refinement rounds take absurd steps, so that the first round
+    makes the held-out walks worse."""
+    from dataclasses import replace
+
+    trainer = copy.deepcopy(trainer)
+    trainer.config = replace(trainer.config, lr_drops=lr_drops)
+    trainer.run.lr_drops = 0
+    for group in trainer.opt.param_groups:
+        group["lr"] = 5.0
+    return trainer
+
+
+@pytest.mark.parametrize("lr_drops", [0, 1])
+def test_a_round_that_worsens_held_out_walks_is_reverted_then_retried_with_a_smaller_step(
+        blue_trainer, lr_drops):
+    ds, trainer = blue_trainer
+    trainer = _force_a_bad_round(trainer, lr_drops)
+    before = {k: v.clone() for k, v in trainer.net.state_dict().items()}
+    cfg = RefineConfig(rounds=2, words=60, max_length=12, steps=50, copies=2, dwell_words=0,
+                       sentence_starts=0)
+    record = refine(trainer, lambda net: Tracker(net, _meta(ds, trainer), HashingEncoder(32)),
+                    cfg, deadline=None, seed=0)
+    first = record["rounds"][0]
+    assert "reverted" in first, first
+    if lr_drops == 0:  # spent: the loop stops on the round's starting weights
+        assert len(record["rounds"]) == 1 and "lr" not in first["reverted"]
+        after = trainer.net.state_dict()
+        assert all(torch.equal(before[k], after[k]) for k in before)
+    else:  # one drop left: the next round goes on with half the step
+        assert first["reverted"]["lr"] == 2.5 and len(record["rounds"]) > 1
+        assert trainer.run.lr_drops == 1

@@ -106,6 +106,24 @@ def test_resumed_run_equals_uninterrupted_run(ctf_data, tmp_path):
     assert [h["step"] for h in second.run.history] == [20, 40]
 
 
+@pytest.mark.parametrize("drops", [0, 2])
+def test_a_plateau_restores_the_best_weights_and_lowers_the_step_before_it_stops(ctf_data,
+                                                                                 drops):
+    trainer = Trainer(ctf_data, tiny_train(max_steps=200, eval_every=5, patience=1,
+                                           lr_drops=drops, lr_factor=0.5))
+    best = {k: v.clone() for k, v in trainer.net.state_dict().items()}
+    trainer.best_state, trainer.run.best_loss, trainer.run.best_step = best, 0.0, 0  # unbeatable
+    trainer.fit(progress=False)
+    run = trainer.run
+    assert run.stopped == "no_improvement" and run.lr_drops == drops
+    assert run.step == 5 * (drops + 1)  # one evaluation per plateau (patience 1)
+    assert trainer.opt.param_groups[0]["lr"] == pytest.approx(5e-3 * 0.5 ** drops)
+    assert [h.get("lr") for h in run.history] == [5e-3 * 0.5 ** (i + 1) for i in range(drops)
+                                                  ] + [None]
+    for k, v in trainer.net.state_dict().items():
+        assert torch.equal(v, best[k]), k
+
+
 def test_checkpoint_of_another_run_is_refused(ctf_data, tmp_path):
     Trainer(ctf_data, tiny_train(max_steps=20)).fit(tmp_path, progress=False)
     other = Trainer(ctf_data, tiny_train(max_steps=20, grounding=0.5))
@@ -214,7 +232,9 @@ def test_slimmed_train_config_keeps_the_fingerprint_of_earlier_checkpoints():
               "aux_weight": 0.0, "aux_loss": "bce", "embed_noise": 0.0, "sentence_mix": 0.0,
               "weight_decay": 3.0, "init_weight": 2.0, "decay": "decoder", "start_cell": True}
     assert TrainConfig().fingerprint() == before
-    assert len(TrainConfig.__dataclass_fields__) == 16
+    # 16 then, and the plateau's lr_drops and lr_factor since (how a plateau is met is not part
+    # of the fingerprint: a run from before resumes)
+    assert len(TrainConfig.__dataclass_fields__) == 18
     for gone in ("loss", "embed_noise", "sentence_mix", "decay", "clip", "stop_loss"):
         with pytest.raises(TypeError):
             TrainConfig(**{gone: 0})
