@@ -94,9 +94,7 @@ def run(args: argparse.Namespace) -> int:
         for f in args.sentences_from:
             records += engine.load_jsonl(f)
         sets = [from_sentences(a, records, keep_own=False) for a in automata]
-        rejects = [(r.text, () if r.task == engine.NONE else tuple(r.task.split("|")))
-                   for r in records if r.split == "train"
-                   and (r.task == engine.NONE or "|" in r.task)]
+        rejects = engine.refusals(records)
     else:
         for f, a in zip(args.tasks, automata, strict=True):
             path = None if args.no_paraphrases else find_file(f, args.paraphrases)

@@ -28,7 +28,7 @@ import numpy as np
 from clare.automata.automaton import Automaton
 from clare.automata.table import bfs_order, lower
 from clare.distill.encoders import Encoder
-from clare.distill.hold import HoldConfig, dwell_walks, with_engine
+from clare.distill.hold import HoldConfig, dwell_walks, engine_refusals, with_engine
 from clare.distill.paraphrases import ParaphraseSet
 from clare.distill.paraphrases import load as load_paraphrases
 from clare.distill.walks import (
@@ -244,6 +244,8 @@ def build(
     if config.engine_sentences > 0:
         paraphrases = [with_engine(a, p, config.engine_sentences, seed)
                        for a, p in zip(automata, paraphrases, strict=True)]
+        if not rejects:
+            rejects = engine_refusals(automata, config.engine_sentences, seed)
     texts: list[str] = []
     for p in paraphrases:
         texts += [*p.task_train, *p.task_heldout]

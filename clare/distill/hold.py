@@ -21,7 +21,9 @@ The training sentences themselves grow with ``DataConfig.engine_sentences``:
 :func:`with_engine` adds the sentence engine's (:mod:`.sentences`) *training* split to every
 task and sub-task of a paraphrase set, dropping any sentence that is an exact or near duplicate
 (same content words) of one of the set's held-out sentences, so nothing held out is trained on.
-The engine rewrites every training sentence of a label, not only its canonical one, the ``n``
+The engine also adds sentences to refuse (:func:`engine_refusals`: off-topic orders and
+orders that name two tasks equally), as ``clare distill --sentences`` does. The engine rewrites
+every training sentence of a label, not only its canonical one, the ``n``
 shared evenly, so that the added sentences carry the shapes of the hand-written ones too, not
 only the description's in many words.
 """
@@ -128,3 +130,17 @@ def with_engine(a: Automaton, p: ParaphraseSet, n: int, seed: int = 0) -> Paraph
     states = {s.name: more(s.name, s.description or s.name.replace("_", " "),
                            p.states_train[s.name]) for s in a.states}
     return replace(p, task_train=more(None, a.task or name, p.task_train), states_train=states)
+
+
+def engine_refusals(automata: Sequence[Automaton], n: int,
+                    seed: int = 0) -> list[tuple[str, tuple[str, ...]]]:
+    """A quarter of ``n`` off-topic orders and as many that name two of the family's tasks
+    equally, from the engine's training split: the sentences ``Tracker.reset(threshold=...)``
+    must refuse, trained with the paraphrase sets as ``clare distill --sentences`` trains them."""
+    from clare.distill import sentences as engine
+
+    if n <= 0:
+        return []
+    cut, k = engine.make_split(seed), max(1, n // 4)
+    return engine.refusals(engine.off_topic(k, "train", seed, cut)
+                           + engine.ambiguous(automata, k, "train", seed, cut))

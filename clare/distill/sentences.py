@@ -519,6 +519,13 @@ def ambiguous(automata: Sequence[Automaton], n: int, split: str = "train", seed:
     return out
 
 
+def refusals(sentences: Iterable[Sentence]) -> list[tuple[str, tuple[str, ...]]]:
+    """The training sentences a tracker must refuse, as (text, the tasks it names equally; ()
+    for none): what :func:`clare.distill.dataset.build` takes as ``rejects``."""
+    return [(s.text, () if s.task == NONE else tuple(s.task.split("|"))) for s in sentences
+            if s.split == "train" and (s.task == NONE or "|" in s.task)]
+
+
 def generate_family(automata: Sequence[Automaton], n: int, n_heldout: int = 0, seed: int = 0,
                     heldout: float = 0.3, progress: bool = False,
                     rejects: bool = True) -> list[Sentence]:

@@ -5,6 +5,8 @@ it where the dynamics had never been trained (flag_defend's defend_tight)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import torch
 
@@ -98,3 +100,18 @@ def test_engine_sentences_are_rewrites_of_every_training_sentence_not_only_the_d
         kept = near_key(re.sub(r"\{\d+\}", " ", slots(h)[0]))
         seeded += bool(kept) and any(kept <= words for words in added_words)
     assert seeded >= 0.8 * len(hand), (seeded, len(hand))
+
+
+def test_engine_sentences_bring_sentences_to_refuse_off_topic_and_two_tasks():
+    """With engine sentences the paraphrase-file route (``clare pipeline``) trains refusals as
+    ``clare distill --sentences`` does: off-topic orders (task targets 0) and orders naming two
+    tasks equally (1/2 each)."""
+    ctf = [task("flag_return"), task("flag_defend")]
+    cfg = ds_mod.DataConfig(walks=WalkConfig(walks=20, max_length=6), val_walks=4,
+                            engine_sentences=40)
+    ds = ds_mod.build(ctf, HashingEncoder(16), cfg, seed=0)
+    targets = {tuple(t) for t in ds.reject_targets.tolist()}
+    assert len(ds.rejects) == 2 * (40 // 4)
+    assert targets == {(0.0, 0.0), (0.5, 0.5)}
+    bare = ds_mod.build(ctf, HashingEncoder(16), replace(cfg, engine_sentences=0), seed=0)
+    assert len(bare.rejects) == 0

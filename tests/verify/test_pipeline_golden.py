@@ -38,14 +38,15 @@ ARGS = ["--encoder", "hash-32", "--budget", "1000", "--max-steps", "40", "--walk
 #: first recorded on 418aaef (before issue 15's refactors; model sha256:d8f3cf06...cc27ed), which
 #: the refactors kept; re-recorded at the merge of issue 12's training recipe (dwell walks, engine
 #: sentences, refinement's dwell and sentence-start checks), and again on 2026-12-22 for the
-#: engine's rewrites of every training sentence and the lowered step on a plateau, which change
-#: training on purpose (the record of the 2026-12-15 machine could not be re-made and was dropped)
+#: engine's rewrites of every training sentence, its sentences to refuse and the lowered step on
+#: a plateau, which change training on purpose (the record of the 2026-12-15 machine could not
+#: be re-made and was dropped)
 GOLDEN = (
     {"recorded on": "AMD EPYC, 2026-12-22",
      "machine": "AuthenticAMD/AVX2",
      "exit": 1,
-     "model": "sha256:612c918f2c2bc0d4e3b1ae050c6b804ef4e936d334e8eda42aeb48bb3b75848c",
-     "certificate": "211fe2c4fa0f37ee66e10b5234733452f0c86667acf254a764ac9451632b6710"},
+     "model": "sha256:d195d076320368e6427eb0c502310f8d97c4e72888bc0438f192c663f37a1137",
+     "certificate": "4785ee52c8ba18b4f5748b61d3b9faf215b7c867bdaf5d5bcef027ed0a9ac76b"},
 )
 
 _VOLATILE = ("created", "seconds", "extra", "clare_version")
