@@ -79,6 +79,9 @@ class StepReward:
     forward: torch.Tensor  # (envs,) some robot's automaton moved closer to acceptance
     regress: torch.Tensor  # (envs,) some robot's moved away from it
     changed: torch.Tensor  # (envs,) some robot's state changed
+    #: (envs,) some robot's automaton moved forward while the world says its sub-task is not
+    #: done (counted in ``regress`` too)
+    hollow: torch.Tensor
 
 
 def subtask_reward(config: RewardConfig, dist: np.ndarray | torch.Tensor, q_prev: torch.Tensor,
@@ -98,14 +101,15 @@ def subtask_reward(config: RewardConfig, dist: np.ndarray | torch.Tensor, q_prev
     forward = (ahead & ~hollow).any(-1)
     regress = ((d_now > d_prev) | hollow).any(-1)
     changed = (q_now != q_prev).any(-1)
+    hollow_any = hollow.any(-1)
     c = config
     if c.sparse:
         r = c.success_bonus * success.float()[:, None].expand_as(cost_now).clone()
-        return StepReward(r, forward, regress, changed)
+        return StepReward(r, forward, regress, changed, hollow_any)
     r = c.shaping * (cost_prev - c.gamma * cost_now)
     team = c.progress_bonus * forward.float() - c.regress_penalty * regress.float()
     team = team + c.success_bonus * success.float()
     r = r + team[:, None]
     r = r - c.action_cost * (actions[..., :2] ** 2).sum(-1)
     r = r - c.collision_cost * collisions(pos, robot_radius)
-    return StepReward(r, forward, regress, changed)
+    return StepReward(r, forward, regress, changed, hollow_any)

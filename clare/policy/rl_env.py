@@ -12,14 +12,22 @@ runs a *segment*:
 * every step: robots act, the world steps, team events aggregate the events, each robot's DFA
   and tracker step on its own aggregated vector, each robot is paid the sub-task reward of its
   own state (:mod:`clare.policy.rewards`);
-* it *terminates* when some robot's automaton regresses, on world success in an accepting
-  state of a non-continuing scenario, or when *every* robot has left the segment's state
-  forward into a non-accepting state (into an accepting one the segment goes on: acceptance is
-  judged there, by the world's success or the horizon); it is *truncated* at ``horizon`` or on
-  a sideways move between accepting states (its value is bootstrapped, never zeroed). A
-  segment succeeds when every robot has left its state forward (or on world success) and
-  nobody regressed. (The first version ended the segment at the first robot's step: the
-  team was never trained past it.)
+* it *terminates* when the segment's sub-task is lost: the whole team has fallen behind it
+  (every robot's automaton farther from acceptance than the segment's state), or some robot's
+  automaton moved forward on a step the world does not back (``subtask_done``); on world
+  success in an accepting state of a non-continuing scenario; or when *every* robot has left
+  the segment's state forward into a non-accepting state (into an accepting one the segment
+  goes on: acceptance is judged there, by the world's success or the horizon); it is
+  *truncated* at ``horizon`` or on a sideways move between accepting states (its value is
+  bootstrapped, never zeroed). A segment succeeds when every robot has left its state forward
+  (or on world success) and the sub-task was not lost. (The first version ended the segment
+  at the first robot's step: the team was never trained past it. The second ended it when
+  any one robot regressed: four flags' carry was never trained past an escort falling out of
+  the carrier's connected component and losing the team event ``found_<key>``, every carry
+  segment ended that way, docs/benchmarks.md. A robot that regresses alone is charged the
+  team's regress penalty, then works on, and is paid for, its new state, as it would in a
+  whole run. The thesis (4.4) has the transitions between sub-task rewards handled during
+  training by a team-level RNN: the segment follows the team, not its first straggler.)
 
 ``mode="full"`` runs whole-task episodes from the initial state instead (the single-stage
 baselines of thesis figure 4.14), with ``h`` the task sentence's embedding in place of the
@@ -309,12 +317,20 @@ class SubtaskEnv:
                 # into a non-accepting state that ends the segment, into an accepting one it
                 # goes on (acceptance is judged there: the world's own success or the horizon)
                 seg_d = w.dist_t[w.which]
-                moved_on = (w.dist_t[q_now] < seg_d[:, None]).all(-1)
+                d_now = w.dist_t[q_now]
+                moved_on = (d_now < seg_d[:, None]).all(-1)
                 w.advanced = w.advanced | moved_on
+                # the segment's sub-task is lost when the whole team has fallen behind it
+                # (every robot's automaton farther from acceptance than the segment's
+                # state), or on a forward move the world does not back. One robot's regress
+                # (an escort that left the carrier's component and lost its team event) is
+                # charged to the team (``regress_penalty``) but ends nobody's segment: that
+                # robot is paid on its new state from now on (module docstring)
+                lost = (d_now > seg_d[:, None]).all(-1) | sr.hollow
                 sideways = sr.changed & ~sr.forward & ~sr.regress
-                term = sr.regress | final | (moved_on & ~w.accepting[q_now].all(-1))
+                term = lost | final | (moved_on & ~w.accepting[q_now].all(-1))
                 trunc = ~term & (sideways | (w.t >= self.cfg.horizon))
-                ok = ~sr.regress & (w.advanced | world_ok)
+                ok = ~lost & (w.advanced | world_ok)
             else:
                 term = final
                 trunc = ~term & (w.t >= self.cfg.horizon)

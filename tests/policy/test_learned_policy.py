@@ -187,6 +187,59 @@ def test_a_move_on_that_the_world_does_not_back_ends_the_segment_as_a_regress(tr
     assert (hollow["reward"][:b] < backed["reward"][:b]).all()
 
 
+def test_an_escort_that_falls_behind_does_not_end_the_carry_segment(tracker, tasks):
+    """Regression (docs/benchmarks.md, the bounded action scale re-run): every four-flags carry
+    segment ended in a regress, because an escort out of the carrier's connected component
+    loses the team event ``found_red``, its automaton goes back to ``red``, and one robot's
+    regress ended the segment. Now the straggler is charged the team's regress penalty and the
+    segment goes on; it is lost (terminated, failed) when the whole team has fallen behind the
+    sub-task, here when the carrier lets the flag go off the switch and it returns to its
+    corner."""
+    env, w = _red_carry_in_flight(tracker, tasks)
+    b = ENV.n_envs
+    hold = torch.zeros(env.n_worlds, 3, 3)  # grip 0: the carrier keeps the flag
+    stray = env.step(hold)
+    assert not stray["terminated"][:b].any() and not stray["truncated"][:b].any()
+    assert w.q[:, :2].eq(1).all() and w.q[:, 2].eq(0).all()  # only the straggler regressed
+    env2, w2 = _red_carry_in_flight(tracker, tasks, straggler=False)
+    together = env2.step(hold)
+    assert w2.q.eq(1).all()
+    assert (stray["reward"][:b] < together["reward"][:b] - 1.0).all()  # charged to the team
+    release = hold.clone()
+    release[:b, 0, 2] = -1.0  # the carrier lets go far from the switch: the flag goes home
+    lost = env.step(release)
+    assert lost["terminated"][:b].all() and not lost["success"][:b].any()
+
+
+def _red_carry_in_flight(tracker, tasks, straggler: bool = True):
+    """SubtaskEnv (no random drops) on the red task's ``switch`` sub-task: robot 0 carries the
+    red flag in the middle of room A, robot 1 beside it, robot 2 beside it too or, with
+    ``straggler``, out of their component (> 0.5 away) and out of sight of every flag."""
+    from dataclasses import replace
+
+    from clare.policy.rewards import all_costs
+
+    env = SubtaskEnv(replace(ENV, options=(("drop_prob", 0.0),)), tasks, tracker, seed=3)
+    env.reset()
+    w = env.worlds[0]
+    b = ENV.n_envs
+    w.env.reset(return_observations=False)
+    w.which[:] = 1
+    w.q[:] = 1
+    w.t[:] = 0
+    pos = torch.tensor([[-0.7, 0.45], [-0.5, 0.45],
+                        [-0.7, -0.5] if straggler else [-0.6, 0.35]])
+    for i, robot in enumerate(w.sc.robots):
+        robot.set_pos(pos[i].expand(b, 2).clone(), batch_index=None)
+        robot.set_vel(torch.zeros(b, 2), batch_index=None)
+    w.sc.flags.carrier[:, w.sc.key] = 0
+    w.sc.flags._follow(w.sc.robot_pos())
+    w.sc._sync()
+    w.sc._compute_events()
+    w.costs = all_costs(w.sc, w.names)
+    return env, w
+
+
 def _robot_0_at_the_red_flag(tracker, tasks):
     """SubtaskEnv on the red task's first sub-task with robot 0 on the red flag (found_red
     fires) and the others far from every flag: (env, the red worlds, the flag positions)."""
