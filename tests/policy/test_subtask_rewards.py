@@ -144,6 +144,39 @@ def test_flag_return_idle_at_base_trains_the_release_on_the_base():
     assert (release > hold + 0.4).all()
 
 
+def test_four_flags_carry_starts_include_the_flag_held_on_the_switch():
+    """Every ``switch`` segment used to start at the key flag's corner, and a trained carrier
+    took the flag towards the switch but never let go on it (a release off the switch loses the
+    segment, docs/benchmarks.md, "the carry segment"). By default half of the starts are later
+    in the carry: the flag held somewhere on the way, or (half of those) within the switch's
+    zone, so that letting go there is tried; the rest as before, at the corner."""
+    b = 400
+    env = make_scenario_env("four_flags", n_envs=b, robots=3, seed=5, options={})
+    sc = env.scenario
+    sc.configure_task(task("four_flags_red"))
+    env.reset()
+    sc.prepare_subtask("switch", torch.ones(b, dtype=torch.bool))
+    k = sc.key
+    to_switch = torch.linalg.vector_norm(sc.flags.pos[:, k] - sc.switch_pos, dim=-1)
+    from_corner = torch.linalg.vector_norm(sc.flags.pos[:, k] - sc.flags.origin[:, k], dim=-1)
+    held = sc.flags.carrier[:, k] >= 0
+    on_switch = held & (to_switch <= sc.switch_r)
+    later = from_corner > 0.04 * 2**0.5 + 1e-6
+    assert 60 <= int(on_switch.sum()) <= 140  # a quarter of 400
+    assert 140 <= int(later.sum()) <= 260  # about half (a few on-the-way starts by the corner)
+    assert bool(held[later].all())  # later in the carry: always carrying
+    assert 0.15 < float(held[~later].float().mean()) < 0.85  # at the corner: about half
+    assert not bool(sc.flags.placed[:, k].any())
+    env0 = make_scenario_env("four_flags", n_envs=b, robots=3, seed=5,
+                             options={"carry_start_p": 0.0})
+    sc0 = env0.scenario
+    sc0.configure_task(task("four_flags_red"))
+    env0.reset()
+    sc0.prepare_subtask("switch", torch.ones(b, dtype=torch.bool))
+    off = torch.linalg.vector_norm(sc0.flags.pos[:, k] - sc0.flags.origin[:, k], dim=-1)
+    assert bool((off <= 0.04 * 2**0.5 + 1e-6).all())  # carry_start_p = 0: all at the corner
+
+
 def test_flag_return_navigate_home_starts_include_a_flag_seen_but_not_yet_fetched():
     """The whole task enters ``navigate_home`` when a robot comes within ``sense_r`` of the free
     flag; training must start there too (before, every segment began with a robot within 0.04

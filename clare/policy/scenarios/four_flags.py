@@ -54,6 +54,8 @@ class Scenario(TwoRooms):
     HORIZON = 400
     #: ``switch`` sub-task: cost of the key flag not being held yet (see ``subtask_cost``)
     PICKUP_COST = 0.25
+    #: share of the ``switch`` training starts later in the carry (``prepare_subtask``)
+    CARRY_START_P = 0.5
 
     def make_world(self, batch_dim: int, device: torch.device, **kwargs):
         world = self._base_world(batch_dim, device, kwargs)
@@ -63,6 +65,10 @@ class Scenario(TwoRooms):
         self.sense_r_switch = float(kwargs.pop("sense_r_switch", 0.3))
         self.switch_r = float(kwargs.pop("switch_r", 0.12))
         self.goal_r = float(kwargs.pop("goal_r", 0.08))
+        self.carry_start_p = float(kwargs.pop("carry_start_p", self.CARRY_START_P))
+        if not 0.0 <= self.carry_start_p <= 1.0:
+            raise SimulationError(f"four_flags: carry_start_p must be in [0, 1], got "
+                                  f"{self.carry_start_p}")
         self._check_kwargs(self.NAME, kwargs)
         self.set_key(key)
         self.flag_marks = [
@@ -198,15 +204,29 @@ class Scenario(TwoRooms):
 
     def prepare_subtask(self, state: str, mask: torch.Tensor) -> None:
         """``switch``: a robot by the key flag (carrying it in half the environments), the team
-        around it; ``goal``: the key flag on the switch, the gate open, the team around it."""
+        around it; or, with probability ``carry_start_p``, the same team later in the carry: the
+        robot holding the flag at a uniform point of the way from the flag's corner to the
+        switch, or (half of these) on the switch, where it must let go. (Every carry used to
+        start at the corner: a trained carrier took the flag towards the switch but was not
+        seen to let go on it, docs/benchmarks.md, "the carry segment"; a release off the
+        switch sends the flag home and loses the segment, so the release is rarely explored
+        unless some starts put the flag on the switch.) ``goal``: the key flag on the switch,
+        the gate open, the team around it."""
         if state == "switch":
-            b = self.world.batch_dim
+            b, dev = self.world.batch_dim, self.world.device
             flag = self.flags.origin[:, self.key]
-            j = torch.randint(0, self.n_robots, (b,), device=self.world.device)
-            pos = self._cluster(flag, 0.16, (-1.4, -0.9), (-0.1, 0.9))
-            pos[torch.arange(b), j] = flag + self._uniform((b, 2), -0.04, 0.04)
+            j = torch.randint(0, self.n_robots, (b,), device=dev)
+            late = torch.zeros(b, dtype=torch.bool, device=dev)
+            where = flag
+            if self.carry_start_p > 0:  # drawn only then: with 0 the random stream is as it was
+                late = torch.rand(b, device=dev) < self.carry_start_p
+                on_switch = torch.rand(b, device=dev) < 0.5
+                u = torch.where(on_switch, 1.0, torch.rand(b, device=dev))[:, None]
+                where = torch.where(late[:, None], flag + u * (self.switch_pos - flag), flag)
+            pos = self._cluster(where, 0.16, (-1.4, -0.9), (-0.1, 0.9))
+            pos[torch.arange(b), j] = where + self._uniform((b, 2), -0.04, 0.04)
             self._move_robots(pos, mask)
-            carry = mask & (torch.rand(b, device=self.world.device) < 0.5)
+            carry = mask & (late | (torch.rand(b, device=dev) < 0.5))
             self.flags.carrier[:, self.key] = torch.where(carry, j,
                                                           self.flags.carrier[:, self.key])
             self.flags._follow(self.robot_pos())
