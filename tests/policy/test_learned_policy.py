@@ -211,6 +211,36 @@ def test_an_escort_that_falls_behind_does_not_end_the_carry_segment(tracker, tas
     assert lost["terminated"][:b].all() and not lost["success"][:b].any()
 
 
+def test_letting_go_on_the_switch_pays_more_than_holding_on(tracker, tasks):
+    """The carry's last step: the carrier on the switch with the team around it. Letting go
+    places the flag, the team's automata move on to ``goal`` (progress bonus) and the segment
+    goes on in that accepting state; holding on pays about nothing. A trained carrier that
+    never let go there (docs/benchmarks.md, "the carry segment") is then an exploration
+    problem, not a reward that forgets the release."""
+    def at_switch(grip: float):
+        env, w = _red_carry_in_flight(tracker, tasks, straggler=False)
+        b = ENV.n_envs
+        centre = w.sc.switch_pos
+        for i, robot in enumerate(w.sc.robots):
+            robot.set_pos(centre + torch.tensor([[0.0, 0.0], [0.15, 0.0], [0.0, 0.15]])[i],
+                          batch_index=None)
+        w.sc.flags._follow(w.sc.robot_pos())
+        w.sc._compute_events()
+        from clare.policy.rewards import all_costs
+
+        w.costs = all_costs(w.sc, w.names)
+        act = torch.zeros(env.n_worlds, 3, 3)
+        act[:b, 0, 2] = grip
+        return env.step(act), w
+
+    hold, _ = at_switch(0.0)
+    release, w = at_switch(-1.0)
+    b = ENV.n_envs
+    assert bool(w.sc.flags.placed[:, w.sc.key].all()) and w.q.eq(2).all()
+    assert not release["terminated"][:b].any()
+    assert (release["reward"][:b] > hold["reward"][:b] + 2.0).all()
+
+
 def _red_carry_in_flight(tracker, tasks, straggler: bool = True):
     """SubtaskEnv (no random drops) on the red task's ``switch`` sub-task: robot 0 carries the
     red flag in the middle of room A, robot 1 beside it, robot 2 beside it too or, with
