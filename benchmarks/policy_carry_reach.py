@@ -4,7 +4,9 @@ whether the carrier lets go on the switch (deterministic actions, the training e
 Per ``switch`` segment: the key flag's distance to the switch at the segment's first step and
 the least distance reached, whether the flag came within the switch's zone (``switch_r``, where
 a release places it) or within 0.3, and whether the carrier ever chose to let go (grip < 0)
-while holding the flag inside the zone::
+while holding the flag inside the zone; and, over the steps a carrier held the flag inside the
+zone, the chance that the *stochastic* policy of training would let go there (the grip's
+TanhNormal sample is below 0 with probability Phi(-loc / scale))::
 
     python benchmarks/policy_carry_reach.py --policy runs/ff-carry/best --tracker runs/ff-model \\
         --envs 16 --steps 300 [--option drop_prob=0] [--option carry_start_p=0]
@@ -33,8 +35,14 @@ def main(argv: list[str] | None = None) -> int:
     least = [float("inf")] * n
     let_go = [False] * n
     ended = []
+    p_release: list[float] = []
+    p_carry: list[float] = []  # every step a carrier held the flag in a switch segment
+    normal = torch.distributions.Normal(0.0, 1.0)
     for _ in range(args.steps):
         action = pol.act(out["observation"], out["h"])
+        with torch.no_grad():
+            loc, scale = pol.actor(out["observation"], out["h"])
+        p_let_go = normal.cdf(-loc[..., 2] / scale[..., 2])
         subs = [w.names[int(x)] for w in env.worlds for x in w.which]
         for k, w in enumerate(env.worlds):
             sc = w.sc
@@ -48,8 +56,12 @@ def main(argv: list[str] | None = None) -> int:
                     start[i] = float(d[e])
                 least[i] = min(least[i], float(d[e]))
                 c = int(carrier[e])
-                if c >= 0 and float(d[e]) <= sc.switch_r and float(action[i, c, 2]) < 0:
-                    let_go[i] = True
+                if c >= 0:
+                    p_carry.append(float(p_let_go[i, c]))
+                if c >= 0 and float(d[e]) <= sc.switch_r:
+                    p_release.append(float(p_let_go[i, c]))
+                    if float(action[i, c, 2]) < 0:
+                        let_go[i] = True
         out = env.step(action)
         done = out["terminated"] | out["truncated"]
         for i in range(n):
@@ -65,6 +77,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"flag within 0.3:                      {sum(s[1] <= 0.3 for s in ended)}")
         print(f"carrier let go inside the zone:       {sum(s[2] for s in ended)}")
         print(f"segments succeeded:                   {sum(s[3] for s in ended)}")
+    if p_carry:
+        print(f"carrier-steps anywhere: {len(p_carry)}; stochastic P(let go) per step: "
+              f"median {statistics.median(p_carry):.4f}, mean {statistics.fmean(p_carry):.4f}")
+    if p_release:
+        print(f"carrier-steps in the zone: {len(p_release)}; stochastic P(let go) per step: "
+              f"median {statistics.median(p_release):.4f}, mean "
+              f"{statistics.fmean(p_release):.4f}")
     return 0
 
 
