@@ -4,8 +4,8 @@ whether the carrier lets go on the switch (deterministic actions, the training e
 Per ``switch`` segment: the key flag's distance to the switch at the segment's first step and
 the least distance reached, whether the flag came within the switch's zone (``switch_r``, where
 a release places it) or within 0.3, and whether the carrier ever chose to let go (grip < 0)
-while holding the flag inside the zone; and, over the steps a carrier held the flag inside the
-zone, the chance that the *stochastic* policy of training would let go there (the grip's
+while holding the flag inside the zone; and, over the steps a carrier held the flag (anywhere,
+and inside the zone), the chance that the *stochastic* policy of training would let go (the grip's
 TanhNormal sample is below 0 with probability Phi(-loc / scale))::
 
     python benchmarks/policy_carry_reach.py --policy runs/ff-carry/best --tracker runs/ff-model \\
