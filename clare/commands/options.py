@@ -116,6 +116,9 @@ def _add_walks(parser: argparse.ArgumentParser, lengths: bool) -> None:
     parser.add_argument("--engine-sentences", type=int, default=RECIPE["engine_sentences"],
                         metavar="N", help="sentence-engine training sentences added per task and "
                         f"sub-task (default {RECIPE['engine_sentences']}, 0: off)")
+    parser.add_argument("--refusals", action="store_true",
+                        help="with engine sentences, also train the engine's off-topic and "
+                        "two-task sentences to be refused (docs/distill.md; off by default)")
     parser.add_argument("--refine-rounds", type=int, default=r.rounds, metavar="N",
                         help="counterexample-guided refinement rounds after the first fit "
                         f"(default {r.rounds}; 0 turns it off; docs/distill.md)")
@@ -152,7 +155,8 @@ def training_configs(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         # issue 12's recipe (clare.distill.hold.RECIPE): dwell walks and engine sentences
         data = DataConfig(walks=walks, val_walks=args.val_walks,
                           hold=replace(RECIPE["hold"], walks=args.dwell_walks),
-                          engine_sentences=args.engine_sentences)
+                          engine_sentences=args.engine_sentences,
+                          engine_refusals=getattr(args, "refusals", False))
         train = TrainConfig(
             seed=args.seed, batch_size=args.batch_size, lr=args.lr, max_steps=args.max_steps,
             budget=args.budget, eval_every=args.eval_every, patience=args.patience,

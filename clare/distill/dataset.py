@@ -56,9 +56,13 @@ class DataConfig:
     #: sentence-engine training sentences added per task and sub-task (:func:`.hold.with_engine`;
     #: 0: only the paraphrase sets' own)
     engine_sentences: int = 0
+    #: with engine sentences, also train the engine's sentences to refuse
+    #: (:func:`.hold.engine_refusals`); off by default: in the runs of 2026-12-22 it came with
+    #: more 10^4-step robustness failures (docs/benchmarks.md)
+    engine_refusals: bool = False
 
     def to_dict(self) -> dict[str, object]:
-        return {
+        d: dict[str, object] = {
             "walks": self.walks.__dict__.copy(),
             "val_walks": self.val_walks,
             "init_walks": self.init_walks,
@@ -66,6 +70,9 @@ class DataConfig:
             "hold": self.hold.to_dict(),
             "engine_sentences": self.engine_sentences,
         }
+        if self.engine_refusals:  # absent when off: checkpoints from before it existed resume
+            d["engine_refusals"] = True
+        return d
 
 
 @dataclass(frozen=True)
@@ -244,7 +251,7 @@ def build(
     if config.engine_sentences > 0:
         paraphrases = [with_engine(a, p, config.engine_sentences, seed)
                        for a, p in zip(automata, paraphrases, strict=True)]
-        if not rejects:
+        if config.engine_refusals and not rejects:
             rejects = engine_refusals(automata, config.engine_sentences, seed)
     texts: list[str] = []
     for p in paraphrases:

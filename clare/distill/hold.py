@@ -23,9 +23,9 @@ task and sub-task of a paraphrase set, dropping any sentence that is an exact or
 (same content words) of one of the set's held-out sentences, so nothing held out is trained on.
 The engine rewrites every training sentence of a label, not only its canonical one, the ``n``
 shared evenly, so that the added sentences carry the shapes of the hand-written ones too, not
-only the description's in many words. It also adds sentences to refuse
-(:func:`engine_refusals`: off-topic orders and orders that name two tasks equally), as
-``clare distill --sentences`` does.
+only the description's in many words. With ``DataConfig.engine_refusals`` (``--refusals``) it
+also adds sentences to refuse (:func:`engine_refusals`: off-topic orders and orders that name
+two tasks equally), as ``clare distill --sentences`` does.
 """
 
 from __future__ import annotations

@@ -103,15 +103,16 @@ def test_engine_sentences_are_rewrites_of_every_training_sentence_not_only_the_d
 
 
 def test_engine_sentences_bring_sentences_to_refuse_off_topic_and_two_tasks():
-    """With engine sentences the paraphrase-file route (``clare pipeline``) trains refusals as
-    ``clare distill --sentences`` does: off-topic orders (task targets 0) and orders naming two
-    tasks equally (1/2 each)."""
+    """With engine sentences and ``engine_refusals`` (``--refusals``) the paraphrase-file route
+    (``clare pipeline``) trains refusals as ``clare distill --sentences`` does: off-topic orders
+    (task targets 0) and orders naming two tasks equally (1/2 each)."""
     ctf = [task("flag_return"), task("flag_defend")]
     cfg = ds_mod.DataConfig(walks=WalkConfig(walks=20, max_length=6), val_walks=4,
-                            engine_sentences=40)
+                            engine_sentences=40, engine_refusals=True)
     ds = ds_mod.build(ctf, HashingEncoder(16), cfg, seed=0)
     targets = {tuple(t) for t in ds.reject_targets.tolist()}
     assert len(ds.rejects) == 2 * (40 // 4)
     assert targets == {(0.0, 0.0), (0.5, 0.5)}
-    bare = ds_mod.build(ctf, HashingEncoder(16), replace(cfg, engine_sentences=0), seed=0)
-    assert len(bare.rejects) == 0
+    for off in (replace(cfg, engine_refusals=False), replace(cfg, engine_sentences=0)):
+        assert len(ds_mod.build(ctf, HashingEncoder(16), off, seed=0).rejects) == 0
+    assert "engine_refusals" not in replace(cfg, engine_refusals=False).to_dict()

@@ -38,15 +38,15 @@ ARGS = ["--encoder", "hash-32", "--budget", "1000", "--max-steps", "40", "--walk
 #: first recorded on 418aaef (before issue 15's refactors; model sha256:d8f3cf06...cc27ed), which
 #: the refactors kept; re-recorded at the merge of issue 12's training recipe (dwell walks, engine
 #: sentences, refinement's dwell and sentence-start checks), and again on 2026-12-22 for the
-#: engine's rewrites of every training sentence, its sentences to refuse and the lowered step on
-#: a plateau, which change training on purpose (the record of the 2026-12-15 machine could not
+#: engine's rewrites of every training sentence and the lowered step on a plateau, which change
+#: training on purpose (the record of the 2026-12-15 machine could not
 #: be re-made and was dropped)
 GOLDEN = (
     {"recorded on": "AMD EPYC, 2026-12-22",
      "machine": "AuthenticAMD/AVX2",
      "exit": 1,
-     "model": "sha256:d195d076320368e6427eb0c502310f8d97c4e72888bc0438f192c663f37a1137",
-     "certificate": "4785ee52c8ba18b4f5748b61d3b9faf215b7c867bdaf5d5bcef027ed0a9ac76b"},
+     "model": "sha256:f37c2872943326a908d75b2431ea079ff1811ae812aef16577f1f84d028791dc",
+     "certificate": "797cad4ef4ebda5d61baf7ea8732d199f875cc8cbb20b7feb9360f9e3bbda532"},
 )
 
 _VOLATILE = ("created", "seconds", "extra", "clare_version")
