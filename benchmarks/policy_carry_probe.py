@@ -26,9 +26,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     arguments(p)
     args = p.parse_args(argv)
-    pol, env = training_env(args)
-    if pol.meta["scenario"] != "four_flags":
-        raise SystemExit("policy_carry_probe: a four_flags policy is needed")
+    pol, env = training_env(args, need="four_flags")
     out = env.reset()
     ends: Counter = Counter()
     placed = [w.sc.flags.placed[:, w.sc.key].clone() for w in env.worlds]

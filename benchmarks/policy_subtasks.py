@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections import Counter
 from pathlib import Path
 
@@ -32,8 +33,9 @@ def arguments(p: argparse.ArgumentParser) -> None:
                    help="a scenario keyword (a float), e.g. drop_prob=0")
 
 
-def training_env(args: argparse.Namespace):
-    """The policy of ``--policy`` and its training environment (same segment rules), seeded."""
+def training_env(args: argparse.Namespace, need: str | None = None):
+    """The policy of ``--policy`` and its training environment (same segment rules), seeded;
+    with ``need``, a policy of another scenario is refused."""
     from clare.dsl import load_task
     from clare.policy.learned import LearnedPolicy
     from clare.policy.rl_env import EnvConfig, SubtaskEnv
@@ -43,6 +45,9 @@ def training_env(args: argparse.Namespace):
     torch.manual_seed(args.seed)
     policy = LearnedPolicy.load(args.policy)
     meta = policy.meta
+    if need is not None and meta["scenario"] != need:
+        raise SystemExit(f"{Path(sys.argv[0]).stem}: a {need} policy is needed, "
+                         f"{args.policy} is {meta['scenario']}'s")
     tasks = [load_task(ROOT / "examples" / "tasks" / f"{t['name']}.clare") for t in meta["tasks"]]
     env_meta = meta["env"]
     options = tuple((k, float(v)) for k, v in (o.split("=", 1) for o in args.option))
