@@ -44,6 +44,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="JSONL written by clare sentences (repeatable): its train records "
                         "are trained on, its heldout records held out; with --sentences, added "
                         "to the engine's")
+    parser.add_argument("--aux-decoder", metavar="PATH", default=None,
+                        help="a semantic decoder D_phi (clare decoder train) as the frozen "
+                        "auxiliary pathway (thesis 4.2): it must read the tracker's --encoder")
+    parser.add_argument("--aux-weight", type=float, default=None, metavar="W",
+                        help="the pathway's weight lambda (default with --aux-decoder: 1)")
     parser.add_argument("--cache-dir", metavar="DIR", default=None,
                         help="embedding cache (default $CLARE_CACHE_DIR or ~/.cache/clare)")
     parser.add_argument("--restart", action="store_true",
@@ -59,6 +64,22 @@ def format_metrics(final: dict[str, dict[str, float]]) -> list[str]:
         rows.append(f"{name:<9} {m['walks']:>6} {m['steps']:>7} {m['state_acc']:>10.4%} "
                     f"{m['task_acc']:>9.4%} {m['start_acc']:>10.4%} {m['loss']:>8.5f}")
     return rows
+
+
+def _pathway(args: argparse.Namespace, train):  # noqa: ANN001, ANN202
+    """(TrainConfig with the pathway's weight, the frozen D_phi pathway, the encoder, loaded
+    once for both) for --aux-decoder."""
+    from dataclasses import replace
+
+    from clare.decoder import pathway
+    from clare.distill.encoders import get_encoder
+
+    weight = pathway.WEIGHT if args.aux_weight is None else args.aux_weight
+    if weight < 0:
+        raise UsageError(f"--aux-weight cannot be negative, got {weight}")
+    enc = get_encoder(args.encoder, cache_dir=args.cache_dir)
+    return (replace(train, aux_weight=weight), pathway.load(args.aux_decoder, enc.id, enc.dim),
+            enc)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -102,6 +123,11 @@ def run(args: argparse.Namespace) -> int:
 
     from clare.distill.runner import distill
 
+    aux, encoder = None, args.encoder
+    if args.aux_decoder is not None:
+        train, aux, encoder = _pathway(args, train)
+    elif args.aux_weight is not None:
+        raise UsageError("--aux-weight needs --aux-decoder")
     log = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
     on_eval = None
     if not args.quiet and not sys.stderr.isatty():  # no progress bar: one line per evaluation
@@ -111,10 +137,10 @@ def run(args: argparse.Namespace) -> int:
                   f"val loss {v['loss']:.5f}, state acc {v['state_acc']:.4%}, "
                   f"task acc {v['task_acc']:.4%}", file=sys.stderr, flush=True)
     result = distill(
-        automata, args.out, encoder=args.encoder, data=data, train=train, paraphrases=sets,
+        automata, args.out, encoder=encoder, data=data, train=train, paraphrases=sets,
         sources=[str(f) for f in args.tasks], restart=args.restart, refine=refine,
         progress=False if args.quiet else None, cache_dir=args.cache_dir, log=log,
-        on_eval=on_eval, rejects=rejects,
+        on_eval=on_eval, rejects=rejects, aux=aux,
     )
     m = result.metrics
     if args.json:

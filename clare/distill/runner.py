@@ -26,7 +26,14 @@ from clare.distill.paraphrases import ParaphraseSet
 from clare.distill.refine import RefineConfig
 from clare.distill.refine import refine as refine_loop
 from clare.distill.tracker import Tracker
-from clare.distill.train import Run, TrainConfig, Trainer, determinism, load_checkpoint
+from clare.distill.train import (
+    Run,
+    TrainConfig,
+    Trainer,
+    aux_description,
+    determinism,
+    load_checkpoint,
+)
 from clare.threads import torch_threads
 
 
@@ -37,6 +44,27 @@ class DistillResult:
     run: Run
     resumed: bool
     dataset: ds_mod.Dataset
+
+
+def model_meta(trainer: Trainer, enc: Encoder, train: TrainConfig,
+               sources: Sequence[str | None] | None = None) -> dict[str, Any]:
+    """The metadata a model directory needs to load as a :class:`Tracker` (versions, encoder,
+    family, automata, configs, data, seed, auxiliary pathway), for :func:`save_model`."""
+    dataset = trainer.ds
+    srcs = list(sources) if sources is not None else [None] * len(dataset.automata)
+    return {
+        "clare_version": clare.__version__,
+        "torch_version": torch.__version__,
+        "encoder": {"id": enc.id, "dim": enc.dim},
+        "family": {"events": list(dataset.info.events), "states": list(dataset.info.states),
+                   "tasks": list(dataset.info.tasks)},
+        "automata": describe_family(list(dataset.automata), srcs),
+        "model": trainer.model_config.to_dict(),
+        "train": train.to_dict(),
+        "data": dataset.summary(),
+        "seed": train.seed,
+        "aux": aux_description(trainer.aux),
+    }
 
 
 def distill(
@@ -97,17 +125,7 @@ def distill(
     if resumed:
         say(f"resuming from {ckpt} at step {trainer.run.step}")
     run = trainer.fit(ckpt, progress=progress, on_eval=on_eval)
-    srcs = list(sources) if sources is not None else [None] * len(dataset.automata)
-    meta: dict[str, Any] = {
-        "clare_version": clare.__version__,
-        "torch_version": torch.__version__,
-        "encoder": {"id": enc.id, "dim": enc.dim},
-        "family": {"events": list(dataset.info.events), "states": list(dataset.info.states),
-                   "tasks": list(dataset.info.tasks)},
-        "automata": describe_family(list(dataset.automata), srcs),
-        "model": trainer.model_config.to_dict(),
-        "train": train.to_dict(),
-    }
+    meta = model_meta(trainer, enc, train, sources)
     refined = None
     if refining:
         deadline = None if train.budget is None else t_train + train.budget
@@ -128,14 +146,7 @@ def distill(
         "dataset_seconds": round(t_data, 3),
         "stopped": run.stopped,
     }
-    meta.update({
-        "data": dataset.summary(),
-        "seed": train.seed,
-        "aux": None if aux is None else type(aux).__name__,
-        "metrics": metrics,
-        "history": run.history,
-        "refine": refined,
-    })
+    meta.update({"metrics": metrics, "history": run.history, "refine": refined})
     save_model(out, trainer.net.state_dict(), meta)
     tracker = Tracker(trainer.net, meta, enc)
     return DistillResult(tracker, metrics, run, resumed, dataset)

@@ -25,7 +25,9 @@ over every step of every walk (the start step included), u_t = [alpha_j || q_t] 
   docs/benchmarks.md.
 - **Auxiliary pathway** (thesis 4.2, figure 4.11 iii): any frozen ``torch.nn.Module`` M from R^d;
   its outputs on the true sub-task embedding g_t are the targets of its outputs on h_t
-  (BCE on sigmoid(M(g_t)), or MSE), weighted by ``aux_weight``. M is never updated.
+  (BCE on sigmoid(M(g_t)), or MSE; a module with a ``loss(pred, target)`` of its own uses that:
+  the semantic decoder D_phi, :mod:`clare.decoder.pathway`), weighted by ``aux_weight``. M is
+  never updated.
 - **Validation** every ``eval_every`` steps on the dataset's held-out splits; the kept model is the
   one with the lowest loss on ``val`` (held-out walks); training stops early once ``val`` has been
   perfect with loss below :data:`STOP_LOSS` for ``patience`` evaluations, or at ``max_steps`` /
@@ -399,7 +401,9 @@ class Trainer:
             with torch.no_grad():
                 target = self.aux(g_emb[valid])
             pred = self.aux(hidden[valid])
-            if self.config.aux_loss == "bce":
+            if callable(getattr(self.aux, "loss", None)):  # a pathway with a loss of its own
+                aux = self.aux.loss(pred, target)
+            elif self.config.aux_loss == "bce":
                 aux = F.binary_cross_entropy_with_logits(pred, torch.sigmoid(target))
             else:
                 aux = F.mse_loss(pred, target)
@@ -578,6 +582,15 @@ def evaluate_split(
 # -- checkpoints ---------------------------------------------------------------------------------
 
 
+def aux_description(aux: nn.Module | None) -> object:
+    """What a run records of its auxiliary module: the module's ``describe()`` when it has one
+    (the decoder pathway: its file and digest), else its class name."""
+    if aux is None:
+        return None
+    describe = getattr(aux, "describe", None)
+    return describe() if callable(describe) else type(aux).__name__
+
+
 def _fingerprint(trainer: Trainer) -> dict[str, object]:
     from clare.automata.canonical import content_hash
 
@@ -588,7 +601,7 @@ def _fingerprint(trainer: Trainer) -> dict[str, object]:
         "data": ds.config.to_dict(),
         "data_seed": ds.seed,
         "train": trainer.config.fingerprint(),
-        "aux": None if trainer.aux is None else type(trainer.aux).__name__,
+        "aux": aux_description(trainer.aux),
     }
 
 
