@@ -5,10 +5,12 @@
         runs/sweep13.jsonl '[{"lr": 1e-3, "patience": 30, "dropout": 0.5, "per_head": true,
         "_extra": "chash-2048"}]'
 
-Each JSON object is a :class:`~clare.decoder.model.DecoderConfig` (its ``encoder`` ignored:
-the MiniLM embeddings are cached once) plus ``_extra`` (an encoder whose vectors go beside
-MiniLM's, e.g. ``hash-1024``, ``chash-2048``) and ``_std`` (z-score the inputs by the training
-mean and spread). Trains on the ``train`` pairs, stops on the ``val`` pairs, appends one JSON
+Each JSON object is a :class:`~clare.decoder.model.DecoderConfig` (its ``encoder`` ignored)
+plus ``_encoder`` (the encoder, any :func:`~clare.distill.encoders.get_encoder` name, e.g.
+``words:all-MiniLM-L6-v2+all-MiniLM-L6-v2+chash-2048``; default ``all-MiniLM-L6-v2``, each
+part's vectors cached), ``_extra`` (an encoder whose vectors go beside those, uncached, e.g.
+``hash-1024``, ``chash-2048``) and ``_std`` (z-score the inputs by the training mean and
+spread). Trains on the ``train`` pairs, stops on the ``val`` pairs, appends one JSON
 line of validation scores per setting to OUT.
 """
 
@@ -29,11 +31,15 @@ def main(path: str, out: str, grid: str) -> None:
     recs = data.load(path)
     tr = [r for r in recs if r.split == "train"]
     va = data.validation_records(recs)
-    enc = get_encoder("all-MiniLM-L6-v2")
-    P, V = data.make_pairs(tr, enc), data.make_pairs(va, enc)
+    embedded: dict[str, tuple[data.Pairs, data.Pairs]] = {}
     with open(out, "a", encoding="utf-8") as f:
         for kw in json.loads(grid):
             std, extra = kw.pop("_std", False), kw.pop("_extra", "")
+            name = kw.pop("_encoder", "all-MiniLM-L6-v2")
+            if name not in embedded:
+                enc = get_encoder(name)
+                embedded[name] = data.make_pairs(tr, enc), data.make_pairs(va, enc)
+            P, V = embedded[name]
             p, v = P, V
             if std:
                 mu, sd = P.embeddings.mean(0), P.embeddings.std(0) + 1e-6
@@ -48,7 +54,8 @@ def main(path: str, out: str, grid: str) -> None:
             cfg = DecoderConfig(**{k: tuple(x) if k == "hidden" else x for k, x in kw.items()})
             t = time.time()
             model, hist = train.train(cfg, p, v)
-            row = {"cfg": kw, "std": std, "extra": extra, "epochs": len(hist.train),
+            row = {"encoder": name, "cfg": kw, "std": std, "extra": extra,
+                   "epochs": len(hist.train),
                    "best": hist.best_epoch, "sec": round(time.time() - t, 1),
                    "cpu": round(hist.cpu_seconds, 1),
                    "val": predict.evaluate(model, v.embeddings, v.targets).to_dict()}

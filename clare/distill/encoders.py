@@ -15,6 +15,10 @@ L2-normalised rows), and these implementations:
   Must-show figures always use MiniLM.
 - :class:`ProjectedEncoder` (``"NAME@D"``): NAME through a fixed orthonormal projection to D
   dimensions, for a smaller tracker (its hidden size is the embedding's).
+- :class:`PooledEncoder` (``"words:NAME"``, ``"clauses:NAME"``): NAME applied to every word (or
+  every clause, split at ``. , ; : ! ?``) of a sentence on its own, the unit vectors pooled by
+  mean and by max, side by side: one rare word ("navy") keeps its own embedding, near "blue"'s
+  in NAME's space, instead of being one token among thirty in a sentence vector.
 - :class:`CachedEncoder`: wraps any encoder with an SQLite cache keyed by (model id, text), so a
   re-run encodes nothing twice. The cache lives in ``$CLARE_CACHE_DIR`` (default
   ``~/.cache/clare``), file ``embeddings.sqlite``.
@@ -49,6 +53,7 @@ _MINILM_ALIASES = {
 }
 _HASH_RE = re.compile(r"^(c?)hash(?:[-:](\d+))?$")
 _PROJ_RE = re.compile(r"^(.+)@(\d+)$")
+_POOL_RE = re.compile(r"^(words|clauses):(.+)$", re.IGNORECASE)
 
 
 @runtime_checkable
@@ -378,6 +383,67 @@ class ConcatEncoder:
             len(texts), p.dim) for p in self.parts], axis=1)
 
 
+_WORD_RE = re.compile(r"[a-z0-9]+(?:['-][a-z0-9]+)*")
+_CLAUSE_RE = re.compile(r"[.,;:!?]+")
+
+
+def words(text: str) -> list[str]:
+    """The lower-cased words of ``text`` (hyphens and apostrophes inside a word kept:
+    "ruby-red", "don't"), each once, in order of first appearance."""
+    return list(dict.fromkeys(_WORD_RE.findall(text.lower())))
+
+
+def clauses(text: str) -> list[str]:
+    """The clauses of ``text``: split at ``. , ; : ! ?``, stripped, empty ones dropped, each
+    once, in order of first appearance."""
+    return list(dict.fromkeys(c.strip() for c in _CLAUSE_RE.split(text) if c.strip()))
+
+
+class PooledEncoder:
+    """``"words:NAME"`` / ``"clauses:NAME"``: NAME encodes each unit (word or clause,
+    :func:`words`, :func:`clauses`) of a sentence alone; the row is ``[mean || max] / sqrt 2``
+    over the units' vectors, each half L2-normalised first (so the row has unit norm), of
+    dimension ``2 * NAME.dim``. A sentence with no unit (no word, no clause) is one unit, its
+    whole text. Every distinct unit of a batch goes to NAME once, so with NAME cached
+    (:func:`get_encoder` caches it) the few distinct words of a corpus are each encoded once
+    and a re-run encodes nothing."""
+
+    UNITS = {"words": words, "clauses": clauses}
+
+    def __init__(self, inner: Encoder, unit: str) -> None:
+        if unit not in self.UNITS:
+            raise EncoderUnavailable(f"pooling unit must be one of {sorted(self.UNITS)}, "
+                                     f"got {unit!r}")
+        self.inner = inner
+        self.unit = unit
+
+    @property
+    def id(self) -> str:
+        return f"{self.unit}:{self.inner.id}"
+
+    @property
+    def dim(self) -> int:
+        return 2 * self.inner.dim
+
+    def units(self, text: str) -> list[str]:
+        """The units ``text`` is encoded as."""
+        return self.UNITS[self.unit](text) or [text]
+
+    def encode(self, texts: Sequence[str]) -> np.ndarray:
+        per = [self.units(t) for t in texts]
+        distinct = list(dict.fromkeys(u for us in per for u in us))
+        out = np.zeros((len(texts), self.dim), dtype=np.float32)
+        if not distinct:
+            return out
+        vecs = np.asarray(self.inner.encode(distinct), dtype=np.float32).reshape(
+            len(distinct), self.inner.dim)
+        row = {u: i for i, u in enumerate(distinct)}
+        for i, us in enumerate(per):
+            v = vecs[[row[u] for u in us]]
+            out[i] = np.concatenate([_normalise(v.mean(axis=0)), _normalise(v.max(axis=0))])
+        return out / np.float32(np.sqrt(2.0))
+
+
 def projection(d_in: int, d_out: int) -> np.ndarray:
     """The fixed ``[d_in, d_out]`` matrix with orthonormal columns of ``NAME@d_out``: the Q of a
     QR of a Gaussian matrix seeded by the two sizes, signs fixed so that R's diagonal is
@@ -431,7 +497,9 @@ def get_encoder(
     """The encoder called ``name``: ``None``/``"all-MiniLM-L6-v2"`` (default), ``"hash"`` or
     ``"hash-<dim>"`` (tests), a local model directory, or a model id in the local HF cache;
     ``"A+B"`` concatenates encoders A and B (:class:`ConcatEncoder`, each part cached);
-    ``"NAME@D"`` projects NAME to D dimensions (:class:`ProjectedEncoder`, NAME cached)."""
+    ``"NAME@D"`` projects NAME to D dimensions (:class:`ProjectedEncoder`, NAME cached);
+    ``"words:NAME"`` / ``"clauses:NAME"`` pool NAME's vectors of each word / clause
+    (:class:`PooledEncoder`, NAME cached per word / clause)."""
     name = name or DEFAULT_ENCODER
     m = _PROJ_RE.match(name)
     if m:
@@ -440,6 +508,10 @@ def get_encoder(
     if "+" in name:
         return ConcatEncoder([get_encoder(part, cache_dir=cache_dir, cache=cache, device=device)
                               for part in name.split("+")])
+    m = _POOL_RE.match(name)
+    if m:
+        return PooledEncoder(get_encoder(m.group(2), cache_dir=cache_dir, cache=cache,
+                                         device=device), m.group(1).lower())
     m = _HASH_RE.match(name.lower())
     inner: Encoder
     if m:

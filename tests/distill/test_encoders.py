@@ -115,3 +115,87 @@ def test_a_projection_is_fixed_by_its_sizes_and_bounded_by_the_inner_dimension()
     for bad in ("hash-16@32", "hash-16@1"):
         with pytest.raises(EncoderUnavailable, match="projection"):
             get_encoder(bad, cache=False)
+
+
+def test_words_and_clauses_split_as_documented():
+    from clare.distill.encoders import clauses, words
+
+    assert words("Three NAVY crates; don't go ruby-red, three!") == [
+        "three", "navy", "crates", "don't", "go", "ruby-red"]
+    assert clauses("Alpha squad, head north. Positive ID on this; go:  now!") == [
+        "Alpha squad", "head north", "Positive ID on this", "go", "now"]
+
+
+def test_word_pooling_is_mean_and_max_of_each_words_own_vector(tmp_path):
+    from clare.distill.encoders import PooledEncoder
+
+    enc = get_encoder("words:hash-32", cache_dir=tmp_path)
+    assert isinstance(enc, PooledEncoder) and enc.id == "words:hash-32" and enc.dim == 64
+    text = "Two navy crates, two."
+    out = enc.encode([text, "crates navy two"])
+    assert out.dtype == np.float32 and out.shape == (2, 64)
+    np.testing.assert_allclose(np.linalg.norm(out, axis=1), 1.0, atol=1e-6)
+    # the pooled row is built from each distinct word encoded alone
+    v = HashingEncoder(32).encode(["two", "navy", "crates"])
+    mean, mx = v.mean(axis=0), v.max(axis=0)
+    want = np.concatenate([mean / np.linalg.norm(mean), mx / np.linalg.norm(mx)]) / np.sqrt(2)
+    np.testing.assert_allclose(out[0], want, atol=1e-6)
+    # order and repeats of words do not matter, case and punctuation neither
+    np.testing.assert_allclose(out[0], out[1], atol=1e-6)
+    # deterministic: a fresh, uncached encoder gives the same rows
+    np.testing.assert_array_equal(get_encoder("words:hash-32", cache=False).encode(
+        [text, "crates navy two"]), out)
+
+
+def test_clause_pooling_encodes_each_clause_alone(tmp_path):
+    enc = get_encoder("clauses:hash-32", cache_dir=tmp_path)
+    assert enc.id == "clauses:hash-32" and enc.dim == 64
+    out = enc.encode(["Go north, three crates. Positive ID on this."])
+    v = HashingEncoder(32).encode(["Go north", "three crates", "Positive ID on this"])
+    mean, mx = v.mean(axis=0), v.max(axis=0)
+    want = np.concatenate([mean / np.linalg.norm(mean), mx / np.linalg.norm(mx)]) / np.sqrt(2)
+    np.testing.assert_allclose(out[0], want, atol=1e-6)
+    # a sentence that is one clause pools one vector: mean and max halves are that vector
+    one = enc.encode(["go north"])[0]
+    np.testing.assert_allclose(one[:32], one[32:], atol=1e-6)
+    np.testing.assert_allclose(one[:32] * np.sqrt(2), HashingEncoder(32).encode(["go north"])[0],
+                               atol=1e-6)
+
+
+def test_pooled_encoder_sends_each_distinct_word_once_through_the_cache(tmp_path):
+    from clare.distill.encoders import CachedEncoder, PooledEncoder
+
+    inner = Counting()
+    enc = PooledEncoder(CachedEncoder(inner, tmp_path), "words")
+    first = enc.encode(["two navy crates", "navy crates, three navy crates"])
+    assert sorted(inner.calls) == ["crates", "navy", "three", "two"]
+    # a new process on the same cache encodes nothing again
+    inner2 = Counting()
+    again = PooledEncoder(CachedEncoder(inner2, tmp_path), "words").encode(
+        ["navy crates, three navy crates", "two navy crates"])
+    assert inner2.calls == []
+    np.testing.assert_array_equal(again, first[[1, 0]])
+    # get_encoder caches the inner encoder, per word, keyed by the inner id
+    get_encoder("words:hash-16", cache_dir=tmp_path).encode(["two navy crates"])
+    enc3 = get_encoder("words:hash-16", cache_dir=tmp_path)
+    enc3.encode(["crates two navy", "navy"])
+    assert isinstance(enc3.inner, CachedEncoder) and enc3.inner.stats == {"hits": 3,
+                                                                            "misses": 0}
+
+
+def test_a_sentence_without_words_pools_its_whole_text():
+    enc = get_encoder("words:hash-16", cache=False)
+    out = enc.encode(["...", "go"])
+    assert enc.units("...") == ["..."]
+    assert np.isfinite(out).all()
+    np.testing.assert_allclose(np.linalg.norm(out, axis=1), 1.0, atol=1e-6)
+
+
+def test_pooled_names_compose_with_plus_and_reject_a_bad_unit(tmp_path):
+    from clare.distill.encoders import PooledEncoder
+
+    enc = get_encoder("words:hash-16+clauses:hash-8+chash-8", cache_dir=tmp_path)
+    assert enc.id == "words:hash-16+clauses:hash-8+chash-8" and enc.dim == 32 + 16 + 8
+    assert enc.encode(["go north, now"]).shape == (1, 56)
+    with pytest.raises(EncoderUnavailable, match="pooling unit"):
+        PooledEncoder(HashingEncoder(8), "letters")
