@@ -61,6 +61,7 @@ def main(path: str, out: str, grid: str) -> None:
                    "val": predict.evaluate(model, v.embeddings, v.targets).to_dict()}
             print(json.dumps(row), flush=True)
             f.write(json.dumps(row) + "\n")
+            f.flush()
 
 
 if __name__ == "__main__":

@@ -96,8 +96,15 @@ def load(path: str | Path, encoder_id: str, dim: int) -> DecoderPathway:
 
 
 def _short(encoder_id: str) -> str:
-    """An encoder id without the ``sentence-transformers/`` prefix of each part."""
-    return "+".join(p.rsplit("/", 1)[-1] for p in encoder_id.split("+"))
+    """An encoder id with each part's model named by its last path component (no
+    ``sentence-transformers/`` prefix), a pooling unit (``words:``, ``clauses:``) kept."""
+    def one(part: str) -> str:
+        unit, sep, rest = part.partition(":")
+        if sep and unit in ("words", "clauses"):
+            return f"{unit}:{one(rest)}"
+        return part.rsplit("/", 1)[-1]
+
+    return "+".join(one(p) for p in encoder_id.split("+"))
 
 
 __all__ = ["WEIGHT", "DecoderPathway", "load"]

@@ -61,6 +61,19 @@ def test_a_decoder_of_another_encoder_is_refused_with_the_encoder_to_train_on(tm
         pathway.load(path, "chash-32", 32)
 
 
+def test_a_word_pooled_decoder_is_not_taken_for_its_inner_encoders(tmp_path):
+    # regression: the id's comparison dropped everything before the last "/", so
+    # "words:sentence-transformers/all-MiniLM-L6-v2" read as "all-MiniLM-L6-v2"
+    pooled = get_encoder("words:hash-16", cache=False)
+    path = _save(tmp_path, 32, "words:sentence-transformers/all-MiniLM-L6-v2")
+    with pytest.raises(DistillError, match="reads words:sentence-transformers"):
+        pathway.load(path, "sentence-transformers/all-MiniLM-L6-v2", 32)
+    with pytest.raises(DistillError):
+        pathway.load(path, "clauses:all-MiniLM-L6-v2", 32)
+    assert pathway.load(path, "words:all-MiniLM-L6-v2", 32).describe()["sha256"]
+    assert pooled.dim == 32 and pathway.load(_save(tmp_path, 32, pooled.id), pooled.id, 32)
+
+
 @pytest.fixture(scope="module")
 def explore_data():
     automata = [load_task(f) for f in EXPLORE]
