@@ -50,9 +50,11 @@ class DecoderConfig:
     #: heads do not compete for one representation, and (with ``patience``) keep each head at
     #: its own best validation epoch
     per_head: bool = True
-    #: the sentence encoder (:func:`clare.distill.encoders.get_encoder`): MiniLM beside a
-    #: character-trigram hashing bag of words (the thesis: a sentence embedding alone)
-    encoder: str = "all-MiniLM-L6-v2+chash-2048"
+    #: the sentence encoder (:func:`clare.distill.encoders.get_encoder`): MiniLM's vectors of
+    #: each word and of each clause, mean- and max-pooled, beside a character-trigram hashing
+    #: bag of words (the thesis: one sentence embedding; docs/benchmarks.md, issue 13, third
+    #: session)
+    encoder: str = "words:all-MiniLM-L6-v2+clauses:all-MiniLM-L6-v2+chash-2048"
 
     @classmethod
     def thesis(cls, **changes: object) -> DecoderConfig:

@@ -108,3 +108,32 @@ def test_train_with_a_validation_split_stops_on_it_and_scores_both(tmp_path, cap
     assert main(["decoder", "eval", str(tmp_path / "m"), str(data), "--split", "val",
                  "--cache-dir", str(tmp_path / "cache"), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["n"] == 30
+
+
+def test_a_pooled_encoder_trains_and_its_recorded_id_reloads_for_eval(files, tmp_path, capsys):
+    d, data, _ = files
+    enc = "words:hash-16+clauses:hash-8+chash-8"
+    model = tmp_path / "pooled"
+    assert main(["decoder", "train", str(data), "-o", str(model), "--encoder", enc,
+                 "--epochs", "2", "--hidden", "8", "--cache-dir", str(tmp_path / "c"),
+                 "--json"]) == 0
+    meta = json.loads((tmp_path / "pooled.json").read_text())
+    assert meta["encoder"] == enc and meta["config"]["encoder"] == enc
+    capsys.readouterr()
+    assert main(["decoder", "eval", str(model), str(data), "--json",
+                 "--cache-dir", str(tmp_path / "c")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    # the eval re-encoded with the recorded encoder: the same held-out scores as training's
+    assert out["decoder"] == pytest.approx(meta["scores"]["heldout"])
+
+
+def test_the_default_decoder_encoder_is_defined_once_and_used_by_the_cli():
+    import argparse
+
+    from clare.commands.decoder import add_arguments
+    from clare.decoder.model import DecoderConfig
+
+    p = argparse.ArgumentParser()
+    add_arguments(p)
+    args = p.parse_args(["train", "x.jsonl", "-o", "m"])
+    assert args.encoder == DecoderConfig().encoder
