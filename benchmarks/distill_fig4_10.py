@@ -11,10 +11,11 @@ sentence; no snapping), feeds ``--events`` null events (no event fires, so the a
 ``search``), and decodes h with D_phi. Scored against the task's true label
 (``examples/explore/make_tasks.py``) with D_phi's own metrics (:mod:`clare.decoder.metrics`:
 centroid error of the top-m cells, top-m IoU, colour / count / confidence accuracy), beside
-D_phi's reading of the sentence embedding itself (what the tracker starts from) and the tracker's
-own state and task accuracy after the events. Writes ``OUT.png`` (per task: the true ROI,
-D_phi(E(sentence)), D_phi(h) after the events for each tracker, each averaged over the task's
-held-out sentences) and ``OUT.json``.
+D_phi's reading of the sentence embedding itself (what the tracker starts from), D_phi's
+training-mean / majority baseline, and the tracker's own state and task accuracy after the
+events, per task and pooled over all (``all``). Writes
+``OUT.png`` (per task: the true ROI, D_phi(E(sentence)), D_phi(h) after the events for each
+tracker, each averaged over the task's held-out sentences) and ``OUT.json``.
 """
 
 from __future__ import annotations
@@ -69,14 +70,16 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib.pyplot as plt
 
     from clare.decoder import pathway as pathway_mod
-    from clare.decoder.data import targets
+    from clare.decoder.data import Targets, targets
     from clare.decoder.metrics import score
     from clare.distill.paraphrases import find_file, load
     from clare.distill.tracker import Tracker
     from clare.dsl import load_task
 
     truth = labels()
-    dirs = sorted(d for d in Path(args.run).iterdir() if (d / "model.json").is_file())
+    order = {"none": 0, "grounding": 1, "grounding+aux": 2}  # the ablation's, then by name
+    dirs = sorted((d for d in Path(args.run).iterdir() if (d / "model.json").is_file()),
+                  key=lambda d: (order.get(d.name, 3), d.name))
     if not dirs:
         p.error(f"{args.run}: no tracker directories (model.json) in it")
     trackers = {d.name: Tracker.load(d) for d in dirs}
@@ -86,6 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     names = list(first.tasks)
     rows: dict[str, dict] = {}
     grids: dict[str, dict[str, np.ndarray]] = {}
+    pooled: dict[str, list] = {}  # decoded from -> [(roi, conf, colour, count, targets), ...]
     for name in names:
         task_file = EXPLORE / "tasks" / f"{name}.clare"
         sets = load(load_task(task_file), find_file(task_file))
@@ -99,6 +103,9 @@ def main(argv: list[str] | None = None) -> int:
         ref = score(g_roi, g["confidence"].argmax(-1).numpy(), g["colour"].argmax(-1).numpy(),
                     g["count"].argmax(-1).numpy(), t)
         rows[name] = {"n": len(sents), "D_phi(E(sentence))": ref.to_dict()}
+        pooled.setdefault("D_phi(E(sentence))", []).append(
+            (g_roi, *(g[k].argmax(-1).numpy() for k in ("confidence", "colour", "count")), t,
+             None))
         grids[name] = {"truth": truth[name].grid.astype(float),
                        "D_phi(E(sentence))": g_roi.mean(0).reshape(10, 10)}
         search = list(first.family["states"]).index("search")
@@ -109,6 +116,24 @@ def main(argv: list[str] | None = None) -> int:
                                    "state_acc": float((r["state"] == search).mean()),
                                    "task_acc": float((r["task"] == names.index(name)).mean())}
             grids[name][variant] = r["roi"].mean(0).reshape(10, 10)
+            pooled.setdefault(variant, []).append(
+                (r["roi"], r["confidence"], r["colour"], r["count"], t,
+                 (r["state"] == search, r["task"] == names.index(name))))
+    from clare.decoder import io as decoder_io
+    from clare.decoder.metrics import Baseline
+
+    base = Baseline.from_dict(decoder_io.load(args.aux_decoder)[1]["baseline"])
+    rows["all"] = {"n": sum(rows[n]["n"] for n in names),
+                   "baseline": base.scores(targets([truth[n] for n in names
+                                                    for _ in range(rows[n]["n"])])).to_dict()}
+    for col, parts in pooled.items():
+        cat = [np.concatenate([p[i] for p in parts]) for i in range(4)]
+        truth_all = Targets(*(np.concatenate([getattr(p[4], f) for p in parts])
+                              for f in ("roi", "confidence", "colour", "count")))
+        rows["all"][col] = score(*cat[:1], cat[1], cat[2], cat[3], truth_all).to_dict()
+        if parts[0][5] is not None:
+            rows["all"][col]["state_acc"] = float(np.concatenate([p[5][0] for p in parts]).mean())
+            rows["all"][col]["task_acc"] = float(np.concatenate([p[5][1] for p in parts]).mean())
 
     cols = ["truth", "D_phi(E(sentence))", *trackers]
     fig, axes = plt.subplots(len(names), len(cols), figsize=(2.3 * len(cols), 2.3 * len(names)),
@@ -138,8 +163,10 @@ def main(argv: list[str] | None = None) -> int:
     keys = ("centroid_median", "iou_mean", "colour_acc", "count_acc", "confidence_acc")
     print(f"{'task':<11} {'decoded from':<22} " + " ".join(f"{k:>15}" for k in keys)
           + f" {'state acc':>10} {'task acc':>9}")
-    for name, r in rows.items():
-        for col in ("D_phi(E(sentence))", *trackers):
+    for name, r in rows.items():  # the four tasks, then "all": every sentence pooled
+        for col in ("baseline", "D_phi(E(sentence))", *trackers):
+            if col not in r:
+                continue
             v = r[col]
             print(f"{name:<11} {col:<22} " + " ".join(f"{v[k]:>15.3f}" for k in keys)
                   + (f" {v['state_acc']:>10.2%} {v['task_acc']:>9.2%}" if "state_acc" in v

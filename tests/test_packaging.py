@@ -170,6 +170,7 @@ def test_the_wheel_holds_the_package_data_and_not_the_tests(wheel):
     assert "clare/_data/dsl.md" in names
     assert "clare/_data/examples/tasks/flag_return.clare" in names
     assert "clare/_data/examples/transcripts/four_flags_red.transcript.jsonl" in names
+    assert "clare/_data/examples/explore/tasks/explore_ne.clare" in names  # one level deeper
     assert not any(n.startswith(("tests/", "benchmarks/", "docs/")) for n in names)
     meta = zipfile.ZipFile(wheel).read(
         next(n for n in names if n.endswith(".dist-info/METADATA"))).decode()
