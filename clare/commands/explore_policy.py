@@ -1,7 +1,8 @@
 """The ``explore`` branches of ``clare train-policy`` and ``clare simulate`` (thesis 3.4, 3.5.2).
 
-    clare train-policy explore [--side S] [--robots N] [--language on|off] [--encoder NAME]
-        [--window L] [--pool N] [--envs N] [--horizon STEPS] -o DIR
+    clare train-policy explore [--side S] [--robots N] [--language on|off]
+        [--encoder NAME | --decoder MODEL] [--window L] [--pool N] [--envs N] [--horizon STEPS]
+        -o DIR
         (--budget S | --frames N | --iterations N) [--seed N] [--resume]
     clare simulate explore --policy DIR [--instruction TEXT] [--episodes N]
         [--heatmap OUT.png] [--robots N] [--horizon STEPS] [--json]
@@ -9,7 +10,10 @@
 Training is issue 7's PPO (:func:`clare.policy.ppo.train`) on
 :class:`~clare.policy.explore_env.ExploreEnv` with the map-head actor
 (:class:`~clare.policy.network.MapHead`); simulation is
-:func:`clare.policy.explore_sim.evaluate` and a coverage heat map.
+:func:`clare.policy.explore_sim.evaluate` and a coverage heat map. ``--decoder MODEL`` feeds the
+policy a frozen D_phi's decoding of each sentence instead of its embedding
+(:mod:`clare.policy.explore_env`); the decoder's path and digest go into ``policy.json``, so
+``clare simulate explore --instruction`` decodes its text the same way.
 """
 
 from __future__ import annotations
@@ -40,6 +44,10 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
                    help="explore: local map window side (odd, default 3)")
     g.add_argument("--pool", type=int, default=256, metavar="N",
                    help="explore: sentence-label pairs the episodes draw from (default 256)")
+    g.add_argument("--decoder", default=None, metavar="MODEL",
+                   help="explore: a frozen D_phi (`clare decoder train -o MODEL`): the policy "
+                        "reads its decoding of each sentence (the ROI grid as a third map "
+                        "channel and in h) instead of the embedding; its encoder is D_phi's")
 
 
 def _reject(args: argparse.Namespace, names: tuple[str, ...]) -> None:
@@ -75,7 +83,7 @@ def train(args: argparse.Namespace) -> int:
     """``clare train-policy explore``."""
     from clare.distill.encoders import DEFAULT_ENCODER
     from clare.errors import SimulationError
-    from clare.policy.explore_env import ExploreEnvConfig
+    from clare.policy.explore_env import ExploreEnvConfig, with_decoder
     from clare.policy.ppo import PPOConfig
     from clare.policy.ppo import train as ppo_train
 
@@ -97,12 +105,18 @@ def train(args: argparse.Namespace) -> int:
         raise UsageError(f"--resume: no checkpoint in {out}")
     if not args.resume and (out / "policy.json").is_file():
         raise UsageError(f"{out} already holds a policy", hint="use --resume or a new -o")
+    decoder = getattr(args, "decoder", None)
+    if decoder and args.encoder:
+        raise UsageError("--encoder does not apply with --decoder",
+                         hint="the decoder names its encoder (its metadata)")
     try:
         given = {"horizon": args.horizon} if args.horizon is not None else {}
         env_cfg = ExploreEnvConfig(robots=args.robots, n_envs=args.envs, side=args.side,
                                    window=args.window, language=args.language == "on",
                                    encoder=args.encoder or DEFAULT_ENCODER, pool=args.pool,
                                    **given)
+        if decoder:
+            env_cfg = with_decoder(env_cfg, decoder)
     except SimulationError as err:
         raise UsageError(err.message, hint=err.hint) from None
     if args.resume:

@@ -97,6 +97,8 @@ def run(args: argparse.Namespace) -> int:
 
         return explore_policy.train(args)
     scenario_class(args.scenario)
+    if args.decoder:
+        raise UsageError("--decoder applies to the explore scenario only")
     for flag, value in (("--task", args.task), ("--tracker", args.tracker)):
         if not value:
             raise UsageError(f"{flag} is required for scenario {args.scenario!r}")

@@ -12,6 +12,15 @@ term of the reward and gives the policy g = 0. An ``instruction`` replaces every
 by one text (``clare simulate explore --instruction``; the targets still come from the pool's
 labels).
 
+With ``decoder`` (thesis 4.2's idea, issue 13: MiniLM alone barely carries the ROI's position)
+the policy reads instead what a frozen D_phi reads from the sentence, each sentence decoded
+once (:func:`decode`): (a) the decoded ROI grid (sigmoid of the 100 cell logits) as a third
+channel of every robot's map, so the map head's local window sees "the instruction says here"
+beside the visited and seen cells; (b) ``h`` = that grid || the colour, count and confidence
+distributions || the robot's offset (x, y) to the grid's probability-weighted centroid (115-d).
+Only D_phi's prediction from the words goes in, never the label. Without language both are
+zeros, so the with/without comparison keeps one network.
+
 An episode *terminates* when the team has covered all its instructed targets (the scenario's
 ``done``) and is *truncated* at ``horizon``; finished worlds restart on a fresh label at once
 (``final_observation`` / ``final_h`` are the finished episode's last ones). Actions are the
@@ -20,7 +29,9 @@ holonomic force (worlds, robots, 2); the scenario's unused grip is sent as 0.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import hashlib
+from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -45,6 +56,18 @@ class ExploreEnvConfig:
     split: str = "train"  # the lexicon part that phrases the pool's labels (sentence_pool)
     sentence_seed: int = 0
     distractors: int = 3
+    #: a frozen D_phi (``clare decoder train -o MODEL``; its path, :func:`with_decoder`): the
+    #: policy then reads D_phi's decoding of the sentence, not g (module docstring); ``encoder``
+    #: must be D_phi's own
+    decoder: str | None = None
+    #: sha256 of D_phi's weights (:func:`with_decoder`), checked when the environment loads it
+    decoder_digest: str | None = None
+
+    @property
+    def map_channels(self) -> int:
+        """Channels of the local map window: visited, seen, and with a decoder the decoded ROI
+        grid."""
+        return 2 if self.decoder is None else 3
 
     def __post_init__(self) -> None:
         if self.scenario != "explore":
@@ -70,6 +93,75 @@ def sentence_pool(cfg: ExploreEnvConfig) -> list:
     if cfg.split == "heldout":
         records = rephrase(records, "heldout", cfg.sentence_seed)
     return records
+
+
+def with_decoder(cfg: ExploreEnvConfig, path: str | Path) -> ExploreEnvConfig:
+    """``cfg`` reading the D_phi at ``path`` (a ``MODEL`` of ``clare decoder train -o MODEL``,
+    with or without its suffix): its absolute path, its weights' digest and its encoder."""
+    from clare.decoder import io
+
+    model, meta = _load_decoder(path)
+    del model
+    wpath, _ = io.paths(path)
+    return replace(cfg, decoder=str(wpath.resolve().with_suffix("")),
+                   decoder_digest=_digest(wpath), encoder=str(meta.get("encoder")))
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _load_decoder(path: str | Path):
+    from clare.decoder import io
+    from clare.errors import SerializationError
+
+    try:
+        return io.load(path)
+    except SerializationError as err:
+        raise SimulationError(f"explore: cannot read the decoder: {err.message}",
+                              hint=err.hint) from None
+
+
+@dataclass(frozen=True)
+class DecodedPrompt:
+    """D_phi's reading of N sentences (thesis 4.2 applied to the exploration policy): the ROI
+    grid's probabilities ``roi`` (N, 100), and ``summary`` (N, 13): the colour, count and
+    confidence distributions. Never the labels: only the sentences go in."""
+
+    roi: torch.Tensor
+    summary: torch.Tensor
+
+    @property
+    def h_dim(self) -> int:
+        """Per robot, h = roi (100) || summary (13) || the offset to the decoded ROI's
+        centroid (2)."""
+        return int(self.roi.shape[-1] + self.summary.shape[-1] + 2)
+
+
+def decode(texts: list[str], cfg: ExploreEnvConfig) -> DecodedPrompt:
+    """Run ``texts`` once through the frozen D_phi of ``cfg.decoder``
+    (:func:`clare.decoder.predict.probabilities`)."""
+    from clare.decoder import io
+    from clare.decoder.predict import probabilities
+
+    if cfg.decoder is None:
+        raise SimulationError("explore: no decoder configured")
+    model, meta = _load_decoder(cfg.decoder)
+    if cfg.decoder_digest is not None and \
+            _digest(io.paths(cfg.decoder)[0]) != cfg.decoder_digest:
+        raise SimulationError(f"explore: the decoder {cfg.decoder} is not the one this "
+                              "configuration was made with (its weights changed)",
+                              hint="train again, or restore that decoder")
+    if str(meta.get("encoder")) != cfg.encoder:
+        raise SimulationError(f"explore: the decoder reads {meta.get('encoder')!r} embeddings, "
+                              f"the configuration's encoder is {cfg.encoder!r}",
+                              hint="use with_decoder (the CLI's --decoder) to set both")
+    g = embed(texts, cfg.encoder)
+    if g.shape[-1] != model.dim:
+        raise SimulationError(f"explore: the decoder reads {model.dim}-d embeddings, the "
+                              f"encoder gives {g.shape[-1]}")
+    p = {k: torch.as_tensor(v) for k, v in probabilities(model, g.numpy()).items()}
+    return DecodedPrompt(p["roi"], torch.cat([p["colour"], p["count"], p["confidence"]], -1))
 
 
 def embed(texts: list[str], encoder: str) -> torch.Tensor:
@@ -98,23 +190,36 @@ class ExploreEnv:
         self.records = sentence_pool(cfg)
         texts = [instruction] * len(self.records) if instruction else \
             [r.text for r in self.records]
-        emb = embed(texts, cfg.encoder).to(self.device)
-        self.emb = emb if cfg.language else torch.zeros_like(emb)
+        self.decoded: DecodedPrompt | None = None
+        extra = {}
+        if cfg.decoder is None:
+            emb = embed(texts, cfg.encoder).to(self.device)
+            self.emb = emb if cfg.language else torch.zeros_like(emb)
+        else:  # the decoded prompt: (a) the map's third channel, (b) h (module docstring)
+            dec = decode(texts, cfg)
+            if not cfg.language:
+                dec = DecodedPrompt(torch.zeros_like(dec.roi), torch.zeros_like(dec.summary))
+            self.decoded = DecodedPrompt(dec.roi.to(self.device), dec.summary.to(self.device))
+            self.emb = torch.cat([self.decoded.roi, self.decoded.summary], -1)
+            extra["prompt_maps"] = self.decoded.roi
         self.env = make_env(Scenario(), num_envs=cfg.n_envs, device=self.device, seed=seed,
                             clamp_actions=True, n_robots=cfg.robots, side=cfg.side,
                             window=cfg.window, language=cfg.language,
                             labels=[r.explore_label for r in self.records],
-                            reward=self.reward_cfg, distractors=cfg.distractors)
+                            reward=self.reward_cfg, distractors=cfg.distractors, **extra)
         self.sc = self.env.scenario
         self.n_robots = cfg.robots
         self.n_worlds = cfg.n_envs
         self.obs_dim = int(self.sc.observation(self.sc.robots[0]).shape[-1])
-        self.h_dim = int(self.emb.shape[-1])
+        self.h_dim = int(self.emb.shape[-1]) if self.decoded is None else self.decoded.h_dim
+        if self.decoded is not None:  # the decoded ROI's centroid (x, y) per pool entry
+            self.centroid = self._centroids(self.decoded.roi)
         self.comm_radius = float(self.sc.COMM_RADIUS)
         self.htab: list[torch.Tensor] = []  # no automaton states: nothing to tabulate
         self.tracker = None
         #: the network settings this environment needs (the Trainer's defaults)
-        self.net_defaults = {"window": cfg.window, "action_dim": 2, "grip": "box"}
+        self.net_defaults = {"window": cfg.window, "action_dim": 2, "grip": "box",
+                             "map_channels": cfg.map_channels}
         self.t = torch.zeros(cfg.n_envs, dtype=torch.long, device=self.device)
         self.reseed(seed)
 
@@ -126,9 +231,25 @@ class ExploreEnv:
         self.env.seed(seed)
         self.sc.reseed(seed)
 
+    def _centroids(self, roi: torch.Tensor) -> torch.Tensor:
+        """(N, 2) probability-weighted centroids (x, y) of (N, grid^2) ROI grids, in the
+        arena's coordinates (row 0 the north); (0, 0) for an all-zero grid."""
+        g, side = self.sc.grid, self.sc.side
+        idx = torch.arange(g * g, device=roi.device)
+        x = -side / 2 + (idx % g + 0.5) * side / g
+        y = side / 2 - (idx // g + 0.5) * side / g
+        mass = roi.sum(-1, keepdim=True)
+        xy = torch.stack([roi @ x, roi @ y], -1) / mass.clamp_min(1e-6)
+        return torch.where(mass > 0, xy, 0.0)
+
     def _gather(self) -> dict[str, torch.Tensor]:
         obs = torch.stack([self.sc.observation(r) for r in self.sc.robots], dim=1)
         h = self.emb[self.sc.label_idx][:, None].expand(-1, self.n_robots, -1)
+        if self.decoded is not None:  # || the robot-relative offset to the decoded centroid
+            off = self.centroid[self.sc.label_idx][:, None] - self.sc.robot_pos()
+            if not self.cfg.language:
+                off = torch.zeros_like(off)
+            h = torch.cat([h, off], -1)
         return {"observation": obs, "h": h}
 
     def reset(self) -> dict[str, torch.Tensor]:
@@ -160,4 +281,5 @@ class ExploreEnv:
         return out
 
 
-__all__ = ["ExploreEnv", "ExploreEnvConfig", "embed", "sentence_pool"]
+__all__ = ["DecodedPrompt", "ExploreEnv", "ExploreEnvConfig", "decode", "embed",
+           "sentence_pool", "with_decoder"]

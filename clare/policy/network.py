@@ -23,11 +23,13 @@ scenario as +1 / -1 (:func:`env_action`), and the grip location's bias starts at
 it learns where to let go. ``grip="box"``: the raw value (checkpoints written before this).
 
 The map head (``NetConfig.window`` > 0; the exploration policy of thesis 3.4): the last
-``2 window^2`` observation features are the robot's local two-channel map window u_i (the
-``explore`` scenario puts it there), encoded by :class:`MapHead` (one 3x3 convolution, flatten,
+``C window^2`` observation features are the robot's local C-channel map window u_i (the
+``explore`` scenario puts it there; ``C = map_channels``: visited and seen, and with a decoded
+prompt D_phi's ROI grid), encoded by :class:`MapHead` (one 3x3 convolution, flatten,
 a linear projection: equations 3.10-3.12) into c_i; the encoder of step 1 then reads
 x_i = [c_i || o_i] (o_i the other local observations), so the GAT, the concatenation with h
-(here the sentence embedding g) and the head are the same modules as the sub-task policy's.
+(here the sentence embedding g, or D_phi's reading of it) and the head are the same modules
+as the sub-task policy's.
 The critic reads the raw observation (window flattened) as before.
 
 Critic: centralised (MAPPO: every robot's value reads all robots' observations and h) or
@@ -71,6 +73,9 @@ class NetConfig:
     grip_bias: float = 1.5  # initial location of the grip dimension ("sign" only)
     #: the side L of the local map window at the observation's end (0: no map head)
     window: int = 0
+    #: the window's channels: 2 (visited, seen) or 3 with the decoded prompt's ROI grid
+    #: (:attr:`clare.policy.explore_env.ExploreEnvConfig.map_channels`)
+    map_channels: int = 2
     conv: int = 8  # N_conv of equation 3.10
     map_dim: int = 32  # d_h of equation 3.12
 
@@ -84,14 +89,16 @@ class NetConfig:
         if self.max_scale is not None and self.max_scale - self.min_scale <= scale.INITIAL:
             raise SimulationError(f"max_scale ({self.max_scale}) must exceed min_scale + log 2, "
                                   "the initial scale")
-        if self.window < 0 or (self.window and self.obs_dim <= 2 * self.window ** 2):
-            raise SimulationError(f"a {self.window}x{self.window} two-channel map window does "
-                                  f"not fit a {self.obs_dim}-d observation")
+        if self.map_channels < 1:
+            raise SimulationError(f"map_channels must be >= 1, got {self.map_channels}")
+        if self.window < 0 or (self.window and self.obs_dim <= self.map_features):
+            raise SimulationError(f"a {self.window}x{self.window} {self.map_channels}-channel "
+                                  f"map window does not fit a {self.obs_dim}-d observation")
 
     @property
     def map_features(self) -> int:
-        """Observation features that are the map window (2 L^2; 0 without a map head)."""
-        return 2 * self.window ** 2
+        """Observation features that are the map window (C L^2; 0 without a map head)."""
+        return self.map_channels * self.window ** 2
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -134,19 +141,20 @@ def _mlp(sizes: list[int], act=nn.Tanh) -> nn.Sequential:
 
 
 class MapHead(nn.Module):
-    """The CNN head of thesis 3.4.2: (..., 2 L^2) flattened windows -> (..., d_h), by
-    W = Conv3x3(u) (N_conv x L x L, padding 1), w = Flatten(W), c = W_lin w + b_lin
-    (equations 3.10-3.12)."""
+    """The CNN head of thesis 3.4.2: (..., C L^2) flattened ``channels``-channel windows ->
+    (..., d_h), by W = Conv3x3(u) (N_conv x L x L, padding 1), w = Flatten(W),
+    c = W_lin w + b_lin (equations 3.10-3.12)."""
 
-    def __init__(self, window: int, conv: int, out: int) -> None:
+    def __init__(self, window: int, conv: int, out: int, channels: int) -> None:
         super().__init__()
         self.window = window
-        self.conv = nn.Conv2d(2, conv, kernel_size=3, padding=1)
+        self.channels = channels
+        self.conv = nn.Conv2d(channels, conv, kernel_size=3, padding=1)
         self.lin = nn.Linear(conv * window * window, out)
 
     def forward(self, u: torch.Tensor) -> torch.Tensor:
         lead = u.shape[:-1]
-        x = u.reshape(-1, 2, self.window, self.window)
+        x = u.reshape(-1, self.channels, self.window, self.window)
         w = self.conv(x).flatten(1)
         return self.lin(w).reshape(*lead, -1)
 
@@ -160,7 +168,8 @@ class ActorNet(nn.Module):
 
         self.cfg = cfg
         d = cfg.hidden
-        self.map = MapHead(cfg.window, cfg.conv, cfg.map_dim) if cfg.window else None
+        self.map = MapHead(cfg.window, cfg.conv, cfg.map_dim, cfg.map_channels) \
+            if cfg.window else None
         enc_in = cfg.obs_dim - cfg.map_features + (cfg.map_dim if cfg.window else 0)
         self.encoder = _mlp([enc_in, d, d])
         self.gnn = GATv2Conv(d, d // cfg.heads, heads=cfg.heads, add_self_loops=False) \

@@ -26,7 +26,7 @@ def _ppo(**kw):
 
 
 def test_map_head_follows_equations_3_10_to_3_12():
-    head = MapHead(window=5, conv=6, out=7)
+    head = MapHead(window=5, conv=6, out=7, channels=2)
     u = torch.randn(4, 3, 2 * 25)
     assert head(u).shape == (4, 3, 7)
     w = head.conv(u.reshape(-1, 2, 5, 5))

@@ -12,20 +12,23 @@ nearest robot gets it).
 State: the team's visit counts per cell (equation 3.3's ``v_cell``; every step a robot is in a
 cell counts as a visit, so lingering is penalised) and, per robot, a two-channel
 internal map (3.4.2): cells it has visited, cells where it has seen a target (within
-``sensor_r``). Rewards: equations 3.3-3.9 through :func:`clare.explore.rewards.step_reward`,
+``sensor_r``); with ``prompt_maps`` (one ROI grid per label, the environment's decoding of the
+label's *sentence* by D_phi, never the label itself) a third channel holding that grid.
+Rewards: equations 3.3-3.9 through :func:`clare.explore.rewards.step_reward`,
 every coefficient a field of ``reward`` (a :class:`~clare.explore.rewards.RewardConfig`);
 ``language=False`` drops the ROI heading term (the no-prompt baseline of figure 3.6). ``s`` of
 equation 3.9 is 0: the episode ends (``done``) on the step the team has covered all ``count``
 instructed targets, so the terminal term is paid once, then.
 
 Events, per robot: ``target_found`` (it covered an instructed target this step) and
-``all_found`` (the team has covered them all). Observation (per robot, 12 + 2 L^2, ``L`` =
-``window``): position, velocity (2+2), the nearest uncovered target within ``sensor_r``
-relative (2, zeros when none) and whether it is of the instructed colour (1), the distances to
-the four walls (4), the team's instructed targets covered (1), and the robot's local ``L x L``
-window of its two-channel map (flattened). The sentence embedding is the policy's input, not
-the scenario's. Not in :data:`clare.policy.scenarios.NAMES` (the automaton-driven scenarios'
-set): it has no task file; see ``tests/policy/test_explore_scenario.py``.
+``all_found`` (the team has covered them all). Observation (per robot, 12 + C L^2, ``L`` =
+``window``, ``C`` the map's 2 or 3 channels): position, velocity (2+2), the nearest uncovered
+target within ``sensor_r`` relative (2, zeros when none) and whether it is of the instructed
+colour (1), the distances to the four walls (4), the team's instructed targets covered (1), and
+the robot's local ``L x L`` window of its map (flattened). The sentence embedding is the
+policy's input, not the scenario's. Not in :data:`clare.policy.scenarios.NAMES` (the
+automaton-driven scenarios' set): it has no task file; see
+``tests/policy/test_explore_scenario.py``.
 """
 
 from __future__ import annotations
@@ -71,6 +74,7 @@ class Scenario(EventScenario):
         labels = kwargs.pop("labels", None)
         pool = int(kwargs.pop("pool", 256))
         self.labels: list[ExploreLabel] = list(labels) if labels else sample_labels(pool, 0)
+        prompt_maps = kwargs.pop("prompt_maps", None)  # (len(labels), grid^2) or None
         world = self._base_world(batch_dim, device, kwargs)
         self._check_kwargs(self.NAME, kwargs)
         b, g, n = batch_dim, self.grid, self.n_robots
@@ -83,7 +87,15 @@ class Scenario(EventScenario):
         self.target_live = torch.zeros(b, self.n_targets, dtype=torch.bool, device=device)
         self.covered = torch.zeros(b, self.n_targets, dtype=torch.bool, device=device)
         self.visits = torch.zeros(b, g * g, device=device)
-        self.maps = torch.zeros(b, n, 2, g, g, device=device)
+        self.prompt_maps = None
+        if prompt_maps is not None:
+            pm = torch.as_tensor(prompt_maps, dtype=torch.float32, device=device)
+            if pm.shape != (len(self.labels), g * g):
+                raise SimulationError(f"explore: prompt_maps must be (labels, {g * g}), got "
+                                      f"{tuple(pm.shape)}")
+            self.prompt_maps = pm
+        self.channels = 2 if self.prompt_maps is None else 3
+        self.maps = torch.zeros(b, n, self.channels, g, g, device=device)
         self.head = torch.zeros(b, g * g, device=device)
         self.instructed = torch.zeros(b, dtype=torch.long, device=device)
         self.n_max = torch.ones(b, dtype=torch.long, device=device)
@@ -129,6 +141,9 @@ class Scenario(EventScenario):
         self.covered = torch.where(mask[:, None], False, self.covered)
         self.visits = torch.where(mask[:, None], 0.0, self.visits)
         self.maps = torch.where(mask[:, None, None, None, None], 0.0, self.maps)
+        if self.prompt_maps is not None:  # the third channel: the prompt's decoded ROI grid
+            grid = self.prompt_maps[self.label_idx].view(-1, 1, g, g)
+            self.maps[:, :, 2] = torch.where(mask[:, None, None, None], grid, self.maps[:, :, 2])
         half = self.side / 2 - 0.1
         robots = self._spawn_points(self.n_robots, (-half, half), (-half, half), 0.15)
         self._place_robots(robots, env_index)
@@ -152,7 +167,7 @@ class Scenario(EventScenario):
         ones = torch.ones(b, n, device=pos.device)
         self.visits = self.visits.scatter_add(1, cell, ones)
         v_cell = self.visits.gather(1, cell)
-        flat = self.maps.view(b, n, 2, -1)
+        flat = self.maps.view(b, n, self.channels, -1)
         flat[:, :, 0].scatter_(2, cell[..., None], 1.0)
         d = torch.linalg.vector_norm(pos[:, :, None] - self.target_pos[:, None], dim=-1)
         live = self.target_live & ~self.covered
@@ -207,8 +222,8 @@ class Scenario(EventScenario):
                           self.local_window(i)], dim=-1)
 
     def local_window(self, i: int) -> torch.Tensor:
-        """Robot ``i``'s ``window x window`` crop of its two-channel map (zero-padded),
-        flattened (envs, 2 L^2) (thesis 3.4.2, u_i)."""
+        """Robot ``i``'s ``window x window`` crop of its C-channel map (zero-padded),
+        flattened (envs, C L^2) (thesis 3.4.2, u_i)."""
         b, r = self.world.batch_dim, self.window // 2
         m = torch.nn.functional.pad(self.maps[:, i], (r, r, r, r))
         cell = self.cells(self.robots[i].state.pos)
@@ -216,7 +231,7 @@ class Scenario(EventScenario):
         idx = torch.arange(self.window, device=m.device)
         rows = (row[:, None] + idx)[:, :, None].expand(b, self.window, self.window)
         cols = (col[:, None] + idx)[:, None, :].expand(b, self.window, self.window)
-        out = m[torch.arange(b)[:, None, None], :, rows, cols]  # (b, L, L, 2)
+        out = m[torch.arange(b)[:, None, None], :, rows, cols]  # (b, L, L, C)
         return out.permute(0, 3, 1, 2).reshape(b, -1)
 
     def reward(self, agent):
