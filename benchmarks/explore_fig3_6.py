@@ -18,6 +18,10 @@ spawns) with every label phrased by the held-out templates and lexicon instead (
 The summary quotes medians: without / with language per side and seed, and held-out / training
 phrasing.
 
+With ``--decoder MODEL`` both policies read a frozen D_phi's decoding of the sentence instead
+(:mod:`clare.policy.explore_env`; zeros without language), so the pair differs only in the
+prompt and the heading reward.
+
 A probe, not the figure: few seeds, a frame budget far below a converged run, the encoder
 all-MiniLM-L6-v2 (not GTE-Large).
 """
@@ -34,16 +38,18 @@ import numpy as np
 
 def run(side: float, language: bool, frames: int, args, out: Path, seed: int) -> dict:
     from clare.distill.encoders import DEFAULT_ENCODER
-    from clare.policy.explore_env import ExploreEnvConfig
+    from clare.policy.explore_env import ExploreEnvConfig, with_decoder
     from clare.policy.explore_sim import evaluate
     from clare.policy.learned import LearnedPolicy
     from clare.policy.ppo import PPOConfig, train
 
     name = f"side{side:g}_{'lang' if language else 'nolang'}" + \
-        ("" if frames else "_untrained") + f"_s{seed}"
+        ("" if frames else "_untrained") + ("_dphi" if args.decoder else "") + f"_s{seed}"
     d = out / name
     cfg = ExploreEnvConfig(robots=args.robots, n_envs=args.envs, horizon=args.horizon,
                            side=side, language=language, encoder=args.encoder or DEFAULT_ENCODER)
+    if args.decoder:
+        cfg = with_decoder(cfg, args.decoder)
     ppo = PPOConfig(steps=args.steps, epochs=args.epochs, minibatch=args.minibatch,
                     frames=frames or None, iterations=None if frames else 0, seed=seed)
     t0 = time.perf_counter()
@@ -81,12 +87,17 @@ def main() -> None:
     ap.add_argument("--horizon", type=int, default=200)
     ap.add_argument("--batch", type=int, default=250)
     ap.add_argument("--encoder", default=None)
+    ap.add_argument("--decoder", default=None, metavar="MODEL",
+                    help="feed every policy a frozen D_phi's decoding of its sentence instead "
+                         "of the embedding (zeros without language); --encoder is then D_phi's")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--out", default="/tmp/explore_fig3_6")
     ap.add_argument("--json", default=None)
     ap.add_argument("--no-untrained", action="store_true",
                     help="skip the untrained reference policy")
     args = ap.parse_args()
+    if args.decoder and args.encoder:
+        ap.error("--encoder does not apply with --decoder (D_phi names its encoder)")
     out = Path(args.out)
     rows: list[dict] = []
     for side in args.sides:
