@@ -99,6 +99,11 @@ def main() -> None:
     oc = rows["own corner"]
     print("own-corner share (its prompt) / mean over the 4 prompts: " + ", ".join(
         f"{k} {oc['share'][k]:.3f}/{oc['mean_share'][k]:.3f}" for k in CORNERS))
+    finish(args, rows, t0)
+
+
+def finish(args: argparse.Namespace, rows: dict, t0: float) -> None:
+    """Print the wall time and write ``--json`` (the arguments, the rows, the time)."""
     wall = time.perf_counter() - t0
     print(f"{wall:.0f} s")
     if args.json:
