@@ -22,6 +22,13 @@ def paths(path: str | Path) -> tuple[Path, Path]:
     return stem.with_name(stem.name + ".safetensors"), stem.with_name(stem.name + ".json")
 
 
+def digest(path: str | Path) -> str:
+    """sha256 of the decoder's weights file (what a model that reads this decoder records)."""
+    import hashlib
+
+    return hashlib.sha256(paths(path)[0].read_bytes()).hexdigest()
+
+
 def save(model: DPhi, path: str | Path, meta: dict) -> tuple[Path, Path]:
     """Write weights and metadata (atomically each); their paths."""
     from safetensors.torch import save_file

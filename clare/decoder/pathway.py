@@ -17,7 +17,6 @@ embeddings: :func:`load` checks that and says which encoder to train D_phi on.
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 import torch
@@ -89,9 +88,7 @@ def load(path: str | Path, encoder_id: str, dim: int) -> DecoderPathway:
             f"encoder is {encoder_id} ({dim}-d)",
             hint=f"train one on the tracker's encoder: clare decoder train PAIRS.jsonl -o DIR "
                  f"--encoder {encoder_id}")
-    weights, _ = io.paths(path)
-    digest = hashlib.sha256(weights.read_bytes()).hexdigest()
-    return DecoderPathway(model, {"path": str(path), "sha256": digest, "encoder": theirs,
+    return DecoderPathway(model, {"path": str(path), "sha256": io.digest(path), "encoder": theirs,
                                   "dim": model.dim})
 
 

@@ -29,7 +29,6 @@ holonomic force (worlds, robots, 2); the scenario's unused grip is sent as 0.
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -104,11 +103,7 @@ def with_decoder(cfg: ExploreEnvConfig, path: str | Path) -> ExploreEnvConfig:
     del model
     wpath, _ = io.paths(path)
     return replace(cfg, decoder=str(wpath.resolve().with_suffix("")),
-                   decoder_digest=_digest(wpath), encoder=str(meta.get("encoder")))
-
-
-def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+                   decoder_digest=io.digest(path), encoder=str(meta.get("encoder")))
 
 
 def _load_decoder(path: str | Path):
@@ -148,7 +143,7 @@ def decode(texts: list[str], cfg: ExploreEnvConfig) -> DecodedPrompt:
         raise SimulationError("explore: no decoder configured")
     model, meta = _load_decoder(cfg.decoder)
     if cfg.decoder_digest is not None and \
-            _digest(io.paths(cfg.decoder)[0]) != cfg.decoder_digest:
+            io.digest(cfg.decoder) != cfg.decoder_digest:
         raise SimulationError(f"explore: the decoder {cfg.decoder} is not the one this "
                               "configuration was made with (its weights changed)",
                               hint="train again, or restore that decoder")
