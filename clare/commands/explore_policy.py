@@ -5,7 +5,7 @@
         -o DIR
         (--budget S | --frames N | --iterations N) [--seed N] [--resume]
     clare simulate explore --policy DIR [--instruction TEXT] [--episodes N]
-        [--heatmap OUT.png] [--robots N] [--horizon STEPS] [--json]
+        [--heatmap OUT.png] [--robots N] [--horizon STEPS] [--decoder MODEL] [--json]
 
 Training is issue 7's PPO (:func:`clare.policy.ppo.train`) on
 :class:`~clare.policy.explore_env.ExploreEnv` with the map-head actor
@@ -13,7 +13,9 @@ Training is issue 7's PPO (:func:`clare.policy.ppo.train`) on
 :func:`clare.policy.explore_sim.evaluate` and a coverage heat map. ``--decoder MODEL`` feeds the
 policy a frozen D_phi's decoding of each sentence instead of its embedding
 (:mod:`clare.policy.explore_env`); the decoder's path and digest go into ``policy.json``, so
-``clare simulate explore --instruction`` decodes its text the same way.
+``clare simulate explore --instruction`` decodes its text the same way. A policy whose decoder
+has moved (another machine, a copied run) is simulated with ``--decoder NEW_PATH``: the weights
+found there must be the ones recorded.
 """
 
 from __future__ import annotations
@@ -71,8 +73,10 @@ def _same_environment(out: Path, env_cfg) -> None:
     from clare.policy.checkpoint import read_meta
 
     stored = read_meta(out).get("env") or {}
+    moved = env_cfg.decoder_digest is not None and \
+        stored.get("decoder_digest") == env_cfg.decoder_digest  # the same D_phi, moved
     diff = [f"{k} {stored.get(k)!r} -> {v!r}" for k, v in asdict(env_cfg).items()
-            if stored.get(k) != v]
+            if stored.get(k) != v and not (moved and k == "decoder")]
     if diff:
         raise UsageError(f"--resume: {out} was trained on another explore environment "
                          f"({', '.join(diff)})",
@@ -143,6 +147,9 @@ def add_simulate_arguments(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("explore (thesis 3.5.2)")
     g.add_argument("--heatmap", default="coverage.png", metavar="OUT.png",
                    help="explore: where to write the coverage heat map (default coverage.png)")
+    g.add_argument("--decoder", default=None, metavar="MODEL",
+                   help="explore: where the policy's D_phi is now, if it moved since training "
+                        "(its weights must be the ones policy.json records)")
 
 
 def simulate(args: argparse.Namespace) -> int:
@@ -166,8 +173,17 @@ def simulate(args: argparse.Namespace) -> int:
     except SimulationError as err:  # before the episodes run: bad usage
         raise UsageError(err.message, hint=err.hint) from None
     policy = LearnedPolicy.load(args.policy)
+    decoder = None
+    if args.decoder:
+        from clare.policy.explore_env import decoder_path
+
+        if not (policy.meta.get("env") or {}).get("decoder"):
+            raise UsageError("--decoder: this policy was trained without a decoder",
+                             hint="drop --decoder")
+        decoder = decoder_path(args.decoder)
     result = evaluate(policy, episodes, instruction=args.instruction, batch=args.batch,
-                      seed=args.seed, robots=args.robots, horizon=args.horizon)
+                      seed=args.seed, robots=args.robots, horizon=args.horizon,
+                      decoder=decoder)
     path = write_heatmap(result, heatmap)
     out = result.to_json()
     out["heatmap"] = str(path)

@@ -101,9 +101,17 @@ def with_decoder(cfg: ExploreEnvConfig, path: str | Path) -> ExploreEnvConfig:
 
     model, meta = _load_decoder(path)
     del model
+    return replace(cfg, decoder=decoder_path(path), decoder_digest=io.digest(path),
+                   encoder=str(meta.get("encoder")))
+
+
+def decoder_path(path: str | Path) -> str:
+    """How a config names the D_phi at ``path`` (with or without its suffix): the absolute
+    path of its weights without the suffix."""
+    from clare.decoder import io
+
     wpath, _ = io.paths(path)
-    return replace(cfg, decoder=str(wpath.resolve().with_suffix("")),
-                   decoder_digest=io.digest(path), encoder=str(meta.get("encoder")))
+    return str(wpath.resolve().with_suffix(""))
 
 
 def _load_decoder(path: str | Path):
@@ -141,6 +149,10 @@ def decode(texts: list[str], cfg: ExploreEnvConfig) -> DecodedPrompt:
 
     if cfg.decoder is None:
         raise SimulationError("explore: no decoder configured")
+    if not io.paths(cfg.decoder)[0].is_file():
+        raise SimulationError(f"explore: the policy's decoder {cfg.decoder} is not there",
+                              hint="if it moved, give its new path: clare simulate explore "
+                                   "--decoder MODEL")
     model, meta = _load_decoder(cfg.decoder)
     if cfg.decoder_digest is not None and \
             io.digest(cfg.decoder) != cfg.decoder_digest:

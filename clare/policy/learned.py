@@ -39,9 +39,7 @@ class LearnedPolicy:
         weights, meta = load_policy(directory)
         path = directory / WEIGHTS
         try:
-            # a checkpoint written before NetConfig.grip existed sent the raw grip, one
-            # written before NetConfig.max_scale had an unbounded scale
-            cfg = NetConfig(**{"grip": "box", "max_scale": None, **meta["net"]})
+            cfg = NetConfig.from_json(meta["net"])
         except (KeyError, TypeError) as err:
             raise SerializationError(f"{directory / 'policy.json'}: bad network config ({err})") \
                 from None

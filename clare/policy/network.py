@@ -103,6 +103,20 @@ class NetConfig:
     def to_json(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def from_json(cls, stored: dict) -> NetConfig:
+        """The config a checkpoint's ``net`` record names. A field added after checkpoints were
+        first written and missing from ``stored`` takes the value those checkpoints meant
+        (:data:`LEGACY`), not today's default; any other missing field takes its default
+        (``map_channels``: 2, what every checkpoint before it had). Raises ``TypeError`` on
+        an unknown field."""
+        return cls(**{**LEGACY, **stored})
+
+
+#: Fields whose meaning for a checkpoint written before they existed differs from today's
+#: default: such a checkpoint sent the raw grip and had an unbounded scale.
+LEGACY: dict = {"grip": "box", "max_scale": None}
+
 
 def action_scale(raw: torch.Tensor, cfg: NetConfig) -> torch.Tensor:
     """The TanhNormal's scale from the head's raw output (:mod:`clare.policy.scale`):

@@ -381,12 +381,21 @@ class Trainer:
 
     def resume(self, directory: Path) -> None:
         weights, meta = load_policy(directory)
-        if meta.get("net") != self.net_cfg.to_json() or \
-                meta.get("scenario") != self.env_cfg.scenario:
-            raise SerializationError(
-                f"{directory / WEIGHTS}: trained with another network or scenario "
-                f"({meta.get('scenario')}), cannot resume this run",
-                hint="resume with the options of the original run, or use a new -o")
+        hint = "resume with the options of the original run, or use a new -o"
+        if meta.get("scenario") != self.env_cfg.scenario:
+            raise SerializationError(f"{directory / WEIGHTS}: trained on scenario "
+                                     f"{meta.get('scenario')!r}, cannot resume this run on "
+                                     f"{self.env_cfg.scenario!r}", hint=hint)
+        try:
+            stored = asdict(NetConfig.from_json(meta.get("net") or {}))
+        except (TypeError, SimulationError) as err:
+            raise SerializationError(f"{directory / 'policy.json'}: bad network config ({err})",
+                                     hint=hint) from None
+        diff = [f"{k} {stored[k]!r} -> {v!r}" for k, v in asdict(self.net_cfg).items()
+                if stored[k] != v]
+        if diff:
+            raise SerializationError(f"{directory / WEIGHTS}: trained with another network "
+                                     f"({', '.join(diff)}), cannot resume this run", hint=hint)
         if [t["hash"] for t in meta.get("tasks", [])] != \
                 [t["hash"] for t in _task_info(self.automata)]:
             raise SerializationError(f"{directory / WEIGHTS}: trained on other tasks")

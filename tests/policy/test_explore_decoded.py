@@ -195,6 +195,59 @@ def test_cli_trains_on_the_decoded_prompt_and_simulates_it(dphi, tmp_path, capsy
     assert rc == 0 and json.loads(capsys.readouterr().out)["episodes"] == 2
 
 
+def test_cli_simulates_a_policy_whose_decoder_moved(dphi, tmp_path, capsys):
+    import shutil
+
+    _, path = dphi
+    home = tmp_path / "models"
+    home.mkdir()
+    for f in io.paths(path):
+        shutil.copy(f, home / f.name)
+    pol = tmp_path / "pol"
+    rc = main(["train-policy", "explore", "--side", "1.0", "--robots", "2", "--envs", "4",
+               "--steps", "8", "--epochs", "1", "--minibatch", "32",
+               "--decoder", str(home / path.name), "--pool", "8", "--horizon", "20",
+               "-o", str(pol), "--iterations", "1", "-q", "--hidden", "16"])
+    assert rc == 0
+    moved = tmp_path / "elsewhere"
+    shutil.move(home, moved)
+    sim = ["simulate", "explore", "--policy", str(pol), "--instruction", SW, "--episodes", "2",
+           "--heatmap", str(tmp_path / "h.png"), "--json"]
+    capsys.readouterr()
+    assert main(sim) == 1
+    err = capsys.readouterr().err
+    assert "is not there" in err and "--decoder" in err
+    assert main([*sim, "--decoder", str(moved / path.name)]) == 0
+    assert json.loads(capsys.readouterr().out)["episodes"] == 2
+    torch.manual_seed(2)
+    io.save(DPhi(32, (16,)), tmp_path / "impostor", {"encoder": "hash-32"})
+    assert main([*sim, "--decoder", str(tmp_path / "impostor")]) == 1
+    assert "not the one" in capsys.readouterr().err
+    train = ["train-policy", "explore", "--side", "1.0", "--robots", "2", "--envs", "4",
+             "--steps", "8", "--epochs", "1", "--minibatch", "32", "--pool", "8",
+             "--horizon", "20", "-o", str(pol), "--iterations", "2", "-q", "--hidden", "16",
+             "--resume", "--decoder"]
+    assert main([*train, str(moved / path.name)]) == 0  # the same D_phi at its new place
+    assert json.loads((pol / "policy.json").read_text())["env"]["decoder"] == \
+        str((moved / path.name).resolve())
+    assert main([*train, str(tmp_path / "impostor")]) == 2  # another D_phi: another run
+
+
+def test_cli_simulate_decoder_for_a_policy_without_one_exits_2(saved, tmp_path, capsys):
+    from clare.policy.explore_env import decoder_path
+
+    _, out, cfg = saved
+    plain = tmp_path / "plain"
+    trainer = Trainer([], None, BASE, PPOConfig(steps=8, epochs=1, minibatch=32, iterations=1,
+                                                seed=0), net_overrides=NET, out=plain)
+    trainer.iterate()
+    trainer.save(plain)
+    rc = main(["simulate", "explore", "--policy", str(plain), "--decoder",
+               decoder_path(cfg.decoder), "--episodes", "1",
+               "--heatmap", str(tmp_path / "h.png")])
+    assert rc == 2 and "without a decoder" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("extra", [["--encoder", "hash-32"], ["--pool", "4"]])
 def test_cli_decoder_bad_usage_exits_2(dphi, tmp_path, capsys, extra):
     _, path = dphi

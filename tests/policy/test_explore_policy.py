@@ -133,6 +133,31 @@ def test_explore_checkpoint_reloads_bit_for_bit_and_resumes(saved):
     assert again.iteration == 2 and again.frames == trainer.frames
 
 
+def test_a_run_saved_before_map_channels_existed_resumes(saved, tmp_path):
+    import shutil
+
+    _, out = saved
+    old = tmp_path / "old"
+    shutil.copytree(out, old)
+    meta = json.loads((old / "policy.json").read_text())
+    del meta["net"]["map_channels"]  # as written before the decoded prompt's third channel
+    (old / "policy.json").write_text(json.dumps(meta))
+    again = Trainer([], None, ENV, _ppo(iterations=3), net_overrides=NET, out=old)
+    again.resume(old)
+    assert again.iteration == 2
+    assert LearnedPolicy.load(old).config.map_channels == 2
+
+
+def test_resuming_with_another_network_names_the_field(saved):
+    from clare.errors import SerializationError
+
+    _, out = saved
+    other = Trainer([], None, ENV, _ppo(iterations=3), net_overrides={**NET, "hidden": 24},
+                    out=out)
+    with pytest.raises(SerializationError, match="hidden 16 -> 24"):
+        other.resume(out)
+
+
 def test_evaluation_counts_every_episode_once(saved):
     from clare.policy.explore_sim import evaluate
 
