@@ -13,6 +13,12 @@ weighted mean distance (cells) from the top-right corner cell, the number of cel
 half of the coverage, and what the policy's D_phi reads from the prompt (the decoded ROI's
 mass: cells above 0.5, its centroid), when the policy has a decoder. Heat maps:
 ``IMG/explore_fig3_{7,8}_<key>.png``.
+
+With ``--true`` the prompt is right: every episode's targets spawn from the prompt's own label
+(:data:`TRUE_LABELS`: the named corner's 3x4 cells, the top right's 4x5 cells for "huge" and
+2x2 for "tiny"; three blue targets, high confidence), as the thesis's figures send the team
+where the targets are; the files get a ``_true`` suffix. Both modes also draw the team's spread
+per step for figure 3.8 (``IMG/explore_fig3_8_spread[_true].png``, the thesis's right panel).
 """
 
 from __future__ import annotations
@@ -29,6 +35,19 @@ from explore_prompt_probe import CORNERS, finish, quadrants  # noqa: E402
 
 SIZES = {"huge": "Search a huge area on the top right for three blue targets.",
          "tiny": "Search a tiny area on the top right for three blue targets."}
+#: (rows, columns) of each prompt's true area, row 0 the north
+AREAS = {"ne": (slice(0, 3), slice(6, 10)), "sw": (slice(7, 10), slice(0, 4)),
+         "nw": (slice(0, 3), slice(0, 4)), "se": (slice(7, 10), slice(6, 10)),
+         "huge": (slice(0, 4), slice(5, 10)), "tiny": (slice(0, 2), slice(8, 10))}
+
+
+def true_label(key: str):  # noqa: ANN201
+    """The label a prompt of :data:`CORNERS` / :data:`SIZES` states (three blue, high)."""
+    from clare.explore.labels import GRID, ExploreLabel
+
+    grid = np.zeros((GRID, GRID), dtype=int)
+    grid[AREAS[key]] = 1
+    return ExploreLabel.make(grid, "blue", 3, "high")
 
 
 def spread(cov: np.ndarray) -> dict[str, float]:
@@ -59,7 +78,7 @@ def decoded(policy, texts: list[str]) -> list[dict] | None:  # noqa: ANN001
 
 
 def main() -> None:
-    from clare.policy.explore_sim import evaluate, write_heatmap
+    from clare.policy.explore_sim import evaluate, write_heatmap, write_spread
     from clare.policy.learned import LearnedPolicy
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -71,7 +90,10 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--img", default=None, help="folder for the heat maps (PNG)")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--true", action="store_true",
+                    help="spawn the targets from the prompt's own label (the prompt is right)")
     args = ap.parse_args()
+    tag = "_true" if args.true else ""
     t0 = time.perf_counter()
     policy = LearnedPolicy.load(args.policy)
     prompts = {}
@@ -80,18 +102,22 @@ def main() -> None:
     if args.figure in ("3.8", "both"):
         prompts.update({("3.8", k): v for k, v in SIZES.items()})
     reads = decoded(policy, list(prompts.values()))
-    rows = {}
+    rows, sizes = {}, {}
     for i, ((fig, key), text) in enumerate(prompts.items()):
         ev = evaluate(policy, args.episodes, instruction=text, batch=args.batch, seed=args.seed,
-                      robots=args.robots)
-        rows[f"{fig} {key}"] = {"instruction": text, "median": float(np.median(ev.lengths)),
+                      robots=args.robots, label=true_label(key) if args.true else None)
+        if fig == "3.8":
+            sizes[key] = ev
+        rows[f"{fig} {key}"] = {"instruction": text, "true": args.true,
+                                "median": float(np.median(ev.lengths)),
                                 "found": float(ev.found.mean()),
                                 "quadrants": quadrants(ev.coverage), **spread(ev.coverage),
                                 "decoded": reads[i] if reads else None,
-                                "coverage": np.round(ev.coverage, 4).tolist()}
+                                "coverage": np.round(ev.coverage, 4).tolist(),
+                                "team_spread": ev.to_json()["spread"]}
         if args.img:
-            write_heatmap(ev, Path(args.img) / f"explore_fig{fig.replace('.', '_')}_{key}.png",
-                          title=text)
+            name = f"explore_fig{fig.replace('.', '_')}_{key}{tag}.png"
+            write_heatmap(ev, Path(args.img) / name, title=text)
         print(f"{fig} {key:<5} median {rows[f'{fig} {key}']['median']:>5g} found "
               f"{ev.found.mean():.3f} quadrants " + " ".join(
                   f"{q} {v:.3f}" for q, v in quadrants(ev.coverage).items())
@@ -100,6 +126,9 @@ def main() -> None:
               + (f" | D_phi: {reads[i]['cells_over_half']} cells > 0.5, centroid "
                  f"({reads[i]['centroid'][0]:.1f}, {reads[i]['centroid'][1]:.1f})"
                  if reads else ""), flush=True)
+    if args.img and sizes:
+        write_spread(sizes, Path(args.img) / f"explore_fig3_8_spread{tag}.png",
+                     title="figure 3.8: team spread" + (" (prompt true)" if args.true else ""))
     finish(args, rows, t0)
 
 

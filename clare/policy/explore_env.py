@@ -10,7 +10,9 @@ the embedding g = E(c) of the label's sentence (one embedding per world, the enc
 all-MiniLM-L6-v2). ``language=False`` (the no-prompt baseline of figure 3.6) drops the heading
 term of the reward and gives the policy g = 0. An ``instruction`` replaces every world's sentence
 by one text (``clare simulate explore --instruction``; the targets still come from the pool's
-labels).
+labels, so the text is a hint, right or wrong); with ``label`` as well, every world's targets
+spawn from that label: the instruction is true (figures 3.7/3.8 as the thesis shows them, the
+team sent where the targets are).
 
 With ``decoder`` (thesis 4.2's idea, issue 13: MiniLM alone barely carries the ROI's position)
 the policy reads instead what a frozen D_phi reads from the sentence, each sentence decoded
@@ -184,7 +186,7 @@ class ExploreEnv:
 
     def __init__(self, cfg: ExploreEnvConfig, reward: RewardConfig | None = None,
                  seed: int = 0, device: str | torch.device = "cpu",
-                 instruction: str | None = None) -> None:
+                 instruction: str | None = None, label=None) -> None:
         from vmas import make_env
 
         from clare.policy.scenarios.explore import Scenario
@@ -194,7 +196,11 @@ class ExploreEnv:
         if not isinstance(self.reward_cfg, RewardConfig):
             raise SimulationError("explore: reward must be a clare.explore.rewards.RewardConfig")
         self.device = torch.device(device)
+        if label is not None and not instruction:
+            raise SimulationError("explore: a label is the truth of an instruction; give both")
         self.records = sentence_pool(cfg)
+        labels = [label] * len(self.records) if label is not None else \
+            [r.explore_label for r in self.records]
         texts = [instruction] * len(self.records) if instruction else \
             [r.text for r in self.records]
         self.decoded: DecodedPrompt | None = None
@@ -211,8 +217,7 @@ class ExploreEnv:
             extra["prompt_maps"] = self.decoded.roi
         self.env = make_env(Scenario(), num_envs=cfg.n_envs, device=self.device, seed=seed,
                             clamp_actions=True, n_robots=cfg.robots, side=cfg.side,
-                            window=cfg.window, language=cfg.language,
-                            labels=[r.explore_label for r in self.records],
+                            window=cfg.window, language=cfg.language, labels=labels,
                             reward=self.reward_cfg, distractors=cfg.distractors, **extra)
         self.sc = self.env.scenario
         self.n_robots = cfg.robots

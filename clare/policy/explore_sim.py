@@ -12,8 +12,11 @@ episodes at ``seed + k`` (:meth:`~clare.policy.explore_env.ExploreEnv.reseed`), 
 lengths compare episode by episode.
 
 With ``instruction`` every robot reads that sentence's embedding (the targets still spawn from
-the pool's labels: the heat map shows where the sentence sends the team); without it each episode
-reads its own label's generated sentence.
+the pool's labels: the heat map shows where the sentence sends the team); with ``label`` too,
+the targets spawn from that label (the instruction is true); without an instruction each episode
+reads its own label's generated sentence. ``spread`` is the team's spread over time (thesis
+figure 3.8, right): at each step, the mean over the robots of the squared distance from the
+team's centroid, in cells squared, averaged over the episodes still running at that step.
 """
 
 from __future__ import annotations
@@ -29,13 +32,15 @@ from clare.errors import SimulationError
 
 @dataclass(frozen=True)
 class ExploreEval:
-    """Per-episode lengths and successes, and the mean coverage per cell (grid x grid)."""
+    """Per-episode lengths and successes, the mean coverage per cell (grid x grid), and the
+    team's spread per step (module docstring; NaN where no episode still ran)."""
 
     lengths: np.ndarray
     found: np.ndarray
     coverage: np.ndarray
     instruction: str | None
     horizon: int
+    spread: np.ndarray
 
     @property
     def mean_length(self) -> float:
@@ -46,7 +51,9 @@ class ExploreEval:
                 "horizon": self.horizon, "length_mean": self.mean_length,
                 "length_median": float(np.median(self.lengths)),
                 "found_rate": float(self.found.mean()),
-                "coverage": np.round(self.coverage, 4).tolist()}
+                "coverage": np.round(self.coverage, 4).tolist(),
+                "spread": [None if not np.isfinite(v) else round(float(v), 4)
+                           for v in self.spread]}
 
 
 def env_config(meta: dict, **overrides):
@@ -66,7 +73,7 @@ def env_config(meta: dict, **overrides):
 
 
 def evaluate(policy, episodes: int, instruction: str | None = None, batch: int = 100,
-             seed: int = 0, threads: int = 1, **overrides) -> ExploreEval:
+             seed: int = 0, threads: int = 1, label=None, **overrides) -> ExploreEval:
     """Run ``episodes`` episodes of a :class:`~clare.policy.learned.LearnedPolicy` (module
     docstring) on ``threads`` torch threads (one, like training: small tensors on a shared
     CPU run many times slower on several); ``overrides``: fields of the environment config
@@ -74,10 +81,10 @@ def evaluate(policy, episodes: int, instruction: str | None = None, batch: int =
     from clare.threads import torch_threads
 
     with torch_threads(threads), torch.no_grad():
-        return _evaluate(policy, episodes, instruction, batch, seed, overrides)
+        return _evaluate(policy, episodes, instruction, batch, seed, label, overrides)
 
 
-def _evaluate(policy, episodes: int, instruction: str | None, batch: int, seed: int,
+def _evaluate(policy, episodes: int, instruction: str | None, batch: int, seed: int, label,
               overrides: dict) -> ExploreEval:
     from clare.explore.rewards import RewardConfig
     from clare.policy.explore_env import ExploreEnv
@@ -93,7 +100,8 @@ def _evaluate(policy, episodes: int, instruction: str | None, batch: int, seed: 
     except TypeError as err:
         raise SimulationError(f"the policy's reward config is unreadable ({err})") from None
     width = min(batch, episodes)
-    env = ExploreEnv(replace(base, n_envs=width), reward, seed=seed, instruction=instruction)
+    env = ExploreEnv(replace(base, n_envs=width), reward, seed=seed, instruction=instruction,
+                     label=label)
     if env.obs_dim != policy.config.obs_dim or env.h_dim != policy.config.h_dim:
         raise SimulationError(
             f"the policy reads {policy.config.obs_dim}-d observations and "
@@ -101,6 +109,8 @@ def _evaluate(policy, episodes: int, instruction: str | None, batch: int, seed: 
             f"{env.h_dim}", hint="run it with the robots and window it was trained with")
     g = env.sc.grid
     visits = np.zeros(g * g)
+    spread_sum, running = np.zeros(base.horizon), np.zeros(base.horizon)
+    cell = env.sc.side / g
     left, rnd = episodes, 0
     while left > 0:
         env.reseed(seed + rnd)  # every round's worlds the same for any policy and sentences
@@ -112,8 +122,12 @@ def _evaluate(policy, episodes: int, instruction: str | None, batch: int, seed: 
         ok = torch.zeros(width, dtype=torch.bool)
         while bool(live.any()):
             action = policy.act(obs["observation"].to(dev), obs["h"].to(dev)).cpu()
-            cells = env.sc.cells(env.sc.robot_pos())  # where the robots act this step
-            visits += np.bincount(cells[live].flatten().numpy(), minlength=g * g)
+            pos = env.sc.robot_pos().cpu()  # where the robots act this step
+            visits += np.bincount(env.sc.cells(pos)[live].flatten().numpy(), minlength=g * g)
+            var = ((pos - pos.mean(1, keepdim=True)) / cell).pow(2).sum(-1).mean(1)
+            at = env.t.cpu().clamp(max=base.horizon - 1)[live].numpy()
+            np.add.at(spread_sum, at, var[live].double().numpy())
+            np.add.at(running, at, 1)
             nxt = env.step(action)
             ended = live & (nxt["terminated"] | nxt["truncated"])
             length = torch.where(ended, nxt["length"], length)
@@ -124,8 +138,10 @@ def _evaluate(policy, episodes: int, instruction: str | None, batch: int, seed: 
         found.append(ok[counted].numpy())
         left -= int(counted.sum())
     cov = (visits / episodes).reshape(g, g)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        spread = spread_sum / running
     return ExploreEval(np.concatenate(lengths), np.concatenate(found), cov, instruction,
-                       base.horizon)
+                       base.horizon, spread)
 
 
 def heatmap_path(path: str | Path) -> Path:
@@ -160,4 +176,28 @@ def write_heatmap(result: ExploreEval, path: str | Path, title: str = "") -> Pat
     return path
 
 
-__all__ = ["ExploreEval", "env_config", "evaluate", "heatmap_path", "write_heatmap"]
+def write_spread(results: dict[str, ExploreEval], path: str | Path, title: str = "") -> Path:
+    """The team's spread per step (:attr:`ExploreEval.spread`), one line per result: how fast
+    the team gathers in the area a prompt names (thesis figure 3.8, right)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = heatmap_path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(4.8, 3.4))
+    for name, res in results.items():
+        ax.plot(np.arange(len(res.spread)), res.spread, label=name)
+    ax.set_xlabel("step")
+    ax.set_ylabel("team spread (cells$^2$)")
+    ax.set_title(title or "team spread over the running episodes", fontsize=8)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+__all__ = ["ExploreEval", "env_config", "evaluate", "heatmap_path", "write_heatmap",
+           "write_spread"]

@@ -169,6 +169,43 @@ def test_evaluation_counts_every_episode_once(saved):
     assert (res.lengths[~res.found] == 12).all()  # an unfinished episode runs to the horizon
 
 
+def test_a_true_instruction_spawns_every_world_from_its_label():
+    from clare.errors import SimulationError
+    from clare.explore.labels import ExploreLabel
+
+    grid = np.zeros((10, 10), dtype=int)
+    grid[0:2, 8:10] = 1  # a tiny area on the top right
+    label = ExploreLabel.make(grid, "blue", 3, "high")
+    env = ExploreEnv(ENV, seed=0, instruction=INSTRUCTION, label=label)
+    env.reset()
+    sc = env.sc
+    assert all(lab == label for lab in sc.labels)
+    cells = sc.cells(sc.target_pos[:, :3])  # the instructed targets: high confidence, on the ROI
+    assert set(cells.flatten().tolist()) <= {8, 9, 18, 19}
+    with pytest.raises(SimulationError, match="give both"):
+        ExploreEnv(ENV, seed=0, label=label)
+
+
+def test_the_spread_is_the_teams_variance_per_step(saved):
+    from clare.policy.explore_sim import evaluate
+
+    _, out = saved
+    policy = LearnedPolicy.load(out)
+    res = evaluate(policy, episodes=4, batch=4, horizon=12)
+    assert res.spread.shape == (12,) and np.isfinite(res.spread[0]) and res.spread[0] > 0
+    ran = np.isfinite(res.spread)
+    assert ran.sum() == int(res.lengths.max())  # a value for every step some episode ran
+    # step 0 by hand: the robots' mean squared distance from their centroid, in cells
+    env = ExploreEnv(ExploreEnvConfig(**{**ENV.__dict__, "horizon": 12}), seed=0)
+    env.reseed(0)
+    env.reset()
+    pos = env.sc.robot_pos() / (env.sc.side / env.sc.grid)
+    want = (pos - pos.mean(1, keepdim=True)).pow(2).sum(-1).mean(1).mean()
+    assert res.spread[0] == pytest.approx(float(want), rel=1e-5)
+    alone = evaluate(policy, episodes=2, batch=2, horizon=6, robots=1)
+    assert np.nanmax(np.abs(alone.spread)) == 0.0  # one robot has no spread
+
+
 def test_cli_trains_explore_and_simulate_writes_the_heat_map(tmp_path, capsys):
     pol = tmp_path / "pol"
     rc = main(["train-policy", "explore", "--side", "1.0", "--robots", "2", "--envs", "4",
