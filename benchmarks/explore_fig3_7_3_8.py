@@ -114,7 +114,8 @@ def main() -> None:
                                 "quadrants": quadrants(ev.coverage), **spread(ev.coverage),
                                 "decoded": reads[i] if reads else None,
                                 "coverage": np.round(ev.coverage, 4).tolist(),
-                                "team_spread": ev.to_json()["spread"]}
+                                "team_spread": ev.to_json()["spread"],
+                                "running": ev.running.tolist()}
         if args.img:
             name = f"explore_fig{fig.replace('.', '_')}_{key}{tag}.png"
             write_heatmap(ev, Path(args.img) / name, title=text)

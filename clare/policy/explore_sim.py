@@ -32,8 +32,9 @@ from clare.errors import SimulationError
 
 @dataclass(frozen=True)
 class ExploreEval:
-    """Per-episode lengths and successes, the mean coverage per cell (grid x grid), and the
-    team's spread per step (module docstring; NaN where no episode still ran)."""
+    """Per-episode lengths and successes, the mean coverage per cell (grid x grid), the team's
+    spread per step (module docstring; NaN where no episode still ran) and how many episodes
+    ran at each step (``running``)."""
 
     lengths: np.ndarray
     found: np.ndarray
@@ -41,6 +42,7 @@ class ExploreEval:
     instruction: str | None
     horizon: int
     spread: np.ndarray
+    running: np.ndarray
 
     @property
     def mean_length(self) -> float:
@@ -141,7 +143,7 @@ def _evaluate(policy, episodes: int, instruction: str | None, batch: int, seed: 
     with np.errstate(invalid="ignore", divide="ignore"):
         spread = spread_sum / running
     return ExploreEval(np.concatenate(lengths), np.concatenate(found), cov, instruction,
-                       base.horizon, spread)
+                       base.horizon, spread, running.astype(np.int64))
 
 
 def heatmap_path(path: str | Path) -> Path:
@@ -176,9 +178,11 @@ def write_heatmap(result: ExploreEval, path: str | Path, title: str = "") -> Pat
     return path
 
 
-def write_spread(results: dict[str, ExploreEval], path: str | Path, title: str = "") -> Path:
-    """The team's spread per step (:attr:`ExploreEval.spread`), one line per result: how fast
-    the team gathers in the area a prompt names (thesis figure 3.8, right)."""
+def write_spread(results: dict[str, ExploreEval], path: str | Path, title: str = "",
+                 least: float = 0.05) -> Path:
+    """The team's spread per step (:attr:`ExploreEval.spread`), one line per result, drawn
+    while at least ``least`` of its episodes still run (a mean over a few stragglers says
+    little): how fast the team gathers in the area a prompt names (thesis figure 3.8, right)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -188,8 +192,9 @@ def write_spread(results: dict[str, ExploreEval], path: str | Path, title: str =
     path.parent.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(4.8, 3.4))
     for name, res in results.items():
-        ax.plot(np.arange(len(res.spread)), res.spread, label=name)
-    ax.set_xlabel("step")
+        shown = np.where(res.running >= least * len(res.lengths), res.spread, np.nan)
+        ax.plot(np.arange(len(shown)), shown, label=name)
+    ax.set_xlabel(f"step (while >= {least:.0%} of the episodes run)")
     ax.set_ylabel("team spread (cells$^2$)")
     ax.set_title(title or "team spread over the running episodes", fontsize=8)
     ax.legend(fontsize=7)

@@ -195,6 +195,7 @@ def test_the_spread_is_the_teams_variance_per_step(saved):
     assert res.spread.shape == (12,) and np.isfinite(res.spread[0]) and res.spread[0] > 0
     ran = np.isfinite(res.spread)
     assert ran.sum() == int(res.lengths.max())  # a value for every step some episode ran
+    assert [int((res.lengths > t).sum()) for t in range(12)] == res.running.tolist()
     # step 0 by hand: the robots' mean squared distance from their centroid, in cells
     env = ExploreEnv(ExploreEnvConfig(**{**ENV.__dict__, "horizon": 12}), seed=0)
     env.reseed(0)
