@@ -38,6 +38,7 @@ import numpy as np
 import torch
 
 from clare.errors import SimulationError
+from clare.explore.labels import ExploreLabel
 from clare.explore.rewards import RewardConfig
 
 
@@ -186,7 +187,8 @@ class ExploreEnv:
 
     def __init__(self, cfg: ExploreEnvConfig, reward: RewardConfig | None = None,
                  seed: int = 0, device: str | torch.device = "cpu",
-                 instruction: str | None = None, label=None) -> None:
+                 instruction: str | None = None,
+                 label: ExploreLabel | None = None) -> None:
         from vmas import make_env
 
         from clare.policy.scenarios.explore import Scenario

@@ -23,11 +23,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 
 from clare.errors import SimulationError
+
+if TYPE_CHECKING:
+    from clare.explore.labels import ExploreLabel
 
 
 @dataclass(frozen=True)
@@ -75,7 +79,8 @@ def env_config(meta: dict, **overrides):
 
 
 def evaluate(policy, episodes: int, instruction: str | None = None, batch: int = 100,
-             seed: int = 0, threads: int = 1, label=None, **overrides) -> ExploreEval:
+             seed: int = 0, threads: int = 1, label: ExploreLabel | None = None,
+             **overrides) -> ExploreEval:
     """Run ``episodes`` episodes of a :class:`~clare.policy.learned.LearnedPolicy` (module
     docstring) on ``threads`` torch threads (one, like training: small tensors on a shared
     CPU run many times slower on several); ``overrides``: fields of the environment config
@@ -86,8 +91,8 @@ def evaluate(policy, episodes: int, instruction: str | None = None, batch: int =
         return _evaluate(policy, episodes, instruction, batch, seed, label, overrides)
 
 
-def _evaluate(policy, episodes: int, instruction: str | None, batch: int, seed: int, label,
-              overrides: dict) -> ExploreEval:
+def _evaluate(policy, episodes: int, instruction: str | None, batch: int, seed: int,
+              label: ExploreLabel | None, overrides: dict) -> ExploreEval:
     from clare.explore.rewards import RewardConfig
     from clare.policy.explore_env import ExploreEnv
 
