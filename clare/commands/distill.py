@@ -49,6 +49,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "auxiliary pathway (thesis 4.2): it must read the tracker's --encoder")
     parser.add_argument("--aux-weight", type=float, default=None, metavar="W",
                         help="the pathway's weight lambda (default with --aux-decoder: 1)")
+    parser.add_argument("--aux-states", default=None, metavar="NAME[,NAME]",
+                        help="take the pathway's term only at these states (those whose "
+                             "sentences carry a label, e.g. search; default every state)")
     parser.add_argument("--cache-dir", metavar="DIR", default=None,
                         help="embedding cache (default $CLARE_CACHE_DIR or ~/.cache/clare)")
     parser.add_argument("--restart", action="store_true",
@@ -78,8 +81,11 @@ def _pathway(args: argparse.Namespace, train):  # noqa: ANN001, ANN202
     if weight < 0:
         raise UsageError(f"--aux-weight cannot be negative, got {weight}")
     enc = get_encoder(args.encoder, cache_dir=args.cache_dir)
-    return (replace(train, aux_weight=weight), pathway.load(args.aux_decoder, enc.id, enc.dim),
-            enc)
+    states = tuple(n.strip() for n in (args.aux_states or "").split(",") if n.strip())
+    if args.aux_states is not None and not states:
+        raise UsageError("--aux-states names no state")
+    return (replace(train, aux_weight=weight),
+            pathway.load(args.aux_decoder, enc.id, enc.dim, states), enc)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -126,8 +132,9 @@ def run(args: argparse.Namespace) -> int:
     aux, encoder = None, args.encoder
     if args.aux_decoder is not None:
         train, aux, encoder = _pathway(args, train)
-    elif args.aux_weight is not None:
-        raise UsageError("--aux-weight needs --aux-decoder")
+    elif args.aux_weight is not None or args.aux_states is not None:
+        raise UsageError(f"{'--aux-weight' if args.aux_weight is not None else '--aux-states'} "
+                         "needs --aux-decoder")
     log = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
     on_eval = None
     if not args.quiet and not sys.stderr.isatty():  # no progress bar: one line per evaluation

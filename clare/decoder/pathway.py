@@ -12,7 +12,9 @@ every walk step is supervised without a label file:
 (the terms of equation 3.13 with soft targets, less the targets' own entropy so that a perfect
 match costs 0; the ROI term summed over the cells as in D_phi's own loss).
 The tracker's hidden size is its encoder's dimension, so D_phi must read the same encoder's
-embeddings: :func:`load` checks that and says which encoder to train D_phi on.
+embeddings: :func:`load` checks that and says which encoder to train D_phi on. With ``states``
+the term is taken only at the steps whose spec state is one of them (the sub-tasks whose
+sentences carry a label: ``search``, not ``hold``); by default at every step.
 """
 
 from __future__ import annotations
@@ -36,9 +38,12 @@ class DecoderPathway(nn.Module):
     """A frozen D_phi for :class:`clare.distill.train.Trainer`'s ``aux``: ``forward(x)`` is the
     four heads' logits side by side ``[..., 113]``; :meth:`loss` the pathway's loss."""
 
-    def __init__(self, model: DPhi, source: dict | None = None) -> None:
+    def __init__(self, model: DPhi, source: dict | None = None,
+                 states: tuple[str, ...] = ()) -> None:
         super().__init__()
         self.model = model
+        #: the family states the term supervises (empty: every state)
+        self.states = tuple(states)
         for p in self.model.parameters():
             p.requires_grad_(False)
         self.model.eval()
@@ -71,10 +76,12 @@ class DecoderPathway(nn.Module):
 
     def describe(self) -> dict:
         """What the tracker's metadata and checkpoint fingerprint record of the pathway."""
-        return {"kind": "decoder", **self.source}
+        return {"kind": "decoder", **self.source,
+                **({"states": list(self.states)} if self.states else {})}
 
 
-def load(path: str | Path, encoder_id: str, dim: int) -> DecoderPathway:
+def load(path: str | Path, encoder_id: str, dim: int,
+         states: tuple[str, ...] = ()) -> DecoderPathway:
     """The D_phi at ``path`` (``clare decoder train``'s output) as a pathway for a tracker whose
     encoder is ``encoder_id`` with dimension ``dim``; DistillError when D_phi reads another
     encoder's embeddings."""
@@ -89,7 +96,7 @@ def load(path: str | Path, encoder_id: str, dim: int) -> DecoderPathway:
             hint=f"train one on the tracker's encoder: clare decoder train PAIRS.jsonl -o DIR "
                  f"--encoder {encoder_id}")
     return DecoderPathway(model, {"path": str(path), "sha256": io.digest(path), "encoder": theirs,
-                                  "dim": model.dim})
+                                  "dim": model.dim}, states)
 
 
 def _short(encoder_id: str) -> str:

@@ -276,10 +276,19 @@ class Trainer:
         self.set_train(dataset.splits["train"])
         self.evals = {k: _Tensors(dataset, s) for k, s in dataset.splits.items() if k != "train"}
         self.aux = aux
+        #: family state indices the auxiliary term supervises (None: every state)
+        self.aux_states: torch.Tensor | None = None
         if aux is not None:
             for p in aux.parameters():
                 p.requires_grad_(False)
             aux.eval()
+            names = tuple(getattr(aux, "states", ()) or ())
+            unknown = [n for n in names if n not in info.states]
+            if unknown:
+                raise DistillError(f"the pathway's states {unknown} are not states of this "
+                                   f"family ({', '.join(info.states)})")
+            if names:
+                self.aux_states = torch.as_tensor([info.states.index(n) for n in names])
         self.run = Run(history=[])
         self.best_state: dict[str, torch.Tensor] | None = None
 
@@ -398,6 +407,10 @@ class Trainer:
         per = output_loss(logits, u, self.n_tasks, LOSS)
         loss = per[valid].mean()
         if self.aux is not None and self.config.aux_weight > 0:
+            if self.aux_states is not None:
+                valid = valid & torch.isin(states, self.aux_states)
+                if not bool(valid.any()):
+                    return loss
             with torch.no_grad():
                 target = self.aux(g_emb[valid])
             pred = self.aux(hidden[valid])

@@ -117,3 +117,46 @@ def test_distill_cli_trains_with_the_decoder_and_records_it(tmp_path, monkeypatc
     assert meta["aux"]["kind"] == "decoder" and len(meta["aux"]["sha256"]) == 64
     assert meta["train"]["aux_weight"] == pathway.WEIGHT
     assert main(["distill", *args, "--aux-weight", "0.5"]) == 2  # no decoder to weigh
+
+
+class _Seen(pathway.DecoderPathway):
+    """A pathway that records how many rows its loss saw."""
+
+    rows: list[int]
+
+    def loss(self, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        self.rows.append(int(pred.shape[0]))
+        return super().loss(pred, target)
+
+
+def test_the_pathway_with_states_is_taken_only_at_those_states(explore_data):
+    info = explore_data.info
+    pw = _Seen(dphi(32), states=("search",))
+    pw.rows = []
+    trainer = Trainer(explore_data, TrainConfig(batch_size=16, decoder_hidden=32,
+                                                aux_weight=1.0), aux=pw)
+    trainer.gen.manual_seed(5)
+    y, h0, events, ground, g_emb, task, states = trainer._batch()
+    trainer._loss(y, h0, events, ground, g_emb, task, states)
+    want = int((states == info.states.index("search")).sum())
+    assert 0 < want < int((states >= 0).sum())  # the batch has both states
+    assert pw.rows == [want]
+    assert pw.describe()["states"] == ["search"]
+    assert "states" not in pathway.DecoderPathway(dphi(32)).describe()  # the default: every step
+    with pytest.raises(DistillError, match="not states of this family"):
+        Trainer(explore_data, TrainConfig(aux_weight=1.0),
+                aux=pathway.DecoderPathway(dphi(32), states=("searhc",)))
+
+
+def test_distill_cli_aux_states_is_recorded_and_needs_a_decoder(tmp_path, monkeypatch):
+    monkeypatch.setenv("CLARE_CACHE_DIR", str(tmp_path / "cache"))
+    enc = get_encoder("hash-32", cache=False)
+    path = _save(tmp_path, 32, enc.id)
+    out = tmp_path / "model"
+    args = [*map(str, EXPLORE[:2]), "-o", str(out), "--encoder", "hash-32", "--max-steps", "10",
+            "--walks", "60", "--val-walks", "20", "--batch-size", "16", "--refine-rounds", "0",
+            "--no-paraphrases", "-q"]
+    assert main(["distill", *args, "--aux-decoder", str(path), "--aux-states", "search"]) == 0
+    assert json.loads((out / "model.json").read_text())["aux"]["states"] == ["search"]
+    assert main(["distill", *args, "--aux-states", "search"]) == 2  # no decoder
+    assert main(["distill", *args, "--aux-decoder", str(path), "--aux-states", " , "]) == 2
