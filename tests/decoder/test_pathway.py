@@ -104,14 +104,19 @@ def test_training_with_the_pathway_brings_dphi_of_h_towards_dphi_of_g(explore_da
     assert _aux_loss(with_aux, pw) < 0.7 * _aux_loss(plain, pw)
 
 
-def test_distill_cli_trains_with_the_decoder_and_records_it(tmp_path, monkeypatch):
+def _cli(tmp_path: Path, monkeypatch, steps: int) -> tuple[Path, Path, list[str]]:
+    """(a saved hash-32 D_phi, the model directory, ``clare distill`` arguments for a tiny run
+    of two explore tasks)."""
     monkeypatch.setenv("CLARE_CACHE_DIR", str(tmp_path / "cache"))
-    enc = get_encoder("hash-32", cache=False)
-    path = _save(tmp_path, 32, enc.id)
+    path = _save(tmp_path, 32, get_encoder("hash-32", cache=False).id)
     out = tmp_path / "model"
-    args = [*map(str, EXPLORE[:2]), "-o", str(out), "--encoder", "hash-32", "--max-steps", "20",
-            "--walks", "60", "--val-walks", "20", "--batch-size", "16", "--refine-rounds", "0",
-            "--no-paraphrases", "-q"]
+    return path, out, [*map(str, EXPLORE[:2]), "-o", str(out), "--encoder", "hash-32",
+                       "--max-steps", str(steps), "--walks", "60", "--val-walks", "20",
+                       "--batch-size", "16", "--refine-rounds", "0", "--no-paraphrases", "-q"]
+
+
+def test_distill_cli_trains_with_the_decoder_and_records_it(tmp_path, monkeypatch):
+    path, out, args = _cli(tmp_path, monkeypatch, 20)
     assert main(["distill", *args, "--aux-decoder", str(path)]) == 0
     meta = json.loads((out / "model.json").read_text())
     assert meta["aux"]["kind"] == "decoder" and len(meta["aux"]["sha256"]) == 64
@@ -149,13 +154,7 @@ def test_the_pathway_with_states_is_taken_only_at_those_states(explore_data):
 
 
 def test_distill_cli_aux_states_is_recorded_and_needs_a_decoder(tmp_path, monkeypatch):
-    monkeypatch.setenv("CLARE_CACHE_DIR", str(tmp_path / "cache"))
-    enc = get_encoder("hash-32", cache=False)
-    path = _save(tmp_path, 32, enc.id)
-    out = tmp_path / "model"
-    args = [*map(str, EXPLORE[:2]), "-o", str(out), "--encoder", "hash-32", "--max-steps", "10",
-            "--walks", "60", "--val-walks", "20", "--batch-size", "16", "--refine-rounds", "0",
-            "--no-paraphrases", "-q"]
+    path, out, args = _cli(tmp_path, monkeypatch, 10)
     assert main(["distill", *args, "--aux-decoder", str(path), "--aux-states", "search"]) == 0
     assert json.loads((out / "model.json").read_text())["aux"]["states"] == ["search"]
     assert main(["distill", *args, "--aux-states", "search"]) == 2  # no decoder
