@@ -547,11 +547,23 @@ def evaluate_split(
     net: TrackerNet, emb: torch.Tensor, data: _Tensors, n_tasks: int, loss_kind: str,
     chunk: int = 2048,
 ) -> dict[str, float]:
-    """Mean loss, per-step state/task accuracy, whole-walk accuracy and start-step accuracy."""
+    """Mean loss, per-step state/task accuracy, whole-walk accuracy and start-step accuracy.
+
+    Walks are run longest first, in chunks of at most ``chunk`` walks at least half as long
+    as the chunk's longest, so that a few dwell walks do not pad every other walk to their
+    length (the held-out splits are mostly walks of about 16 steps beside a few of 256: padded
+    to the longest, an evaluation ran 7x the steps it needed)."""
     tot = {"loss": 0.0, "state": 0, "task": 0, "both": 0, "steps": 0, "walks_ok": 0,
            "start_state": 0, "start_both": 0}
-    for i in range(0, data.n, chunk):
-        sl = slice(i, min(i + chunk, data.n))
+    order = torch.argsort(data.lengths, descending=True, stable=True)
+    sorted_lengths = data.lengths[order]
+    i = 0
+    while i < data.n:
+        # the first walk at most half as long as this chunk's longest ends the chunk
+        short = int(torch.searchsorted(-sorted_lengths, -(int(sorted_lengths[i]) // 2),
+                                       right=True))
+        sl = order[i:max(i + 1, min(i + chunk, short))]
+        i += len(sl)
         lengths = data.lengths[sl]
         T = int(lengths.max())
         events = data.events[sl, :T]

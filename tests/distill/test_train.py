@@ -9,7 +9,12 @@ import torch
 from clare.distill import dataset as ds_mod
 from clare.distill.encoders import HashingEncoder
 from clare.distill.paraphrases import find_file, load
-from clare.distill.train import TrainConfig, Trainer, load_checkpoint
+from clare.distill.train import (
+    TrainConfig,
+    Trainer,
+    evaluate_split,
+    load_checkpoint,
+)
 from clare.distill.walks import WalkConfig
 from clare.errors import DistillError
 
@@ -238,3 +243,16 @@ def test_slimmed_train_config_keeps_the_fingerprint_of_earlier_checkpoints():
     for gone in ("loss", "embed_noise", "sentence_mix", "decay", "clip", "stop_loss"):
         with pytest.raises(TypeError):
             TrainConfig(**{gone: 0})
+
+
+def test_evaluation_does_not_depend_on_how_the_walks_are_chunked(ctf_data):
+    """Walks run longest first in chunks of like lengths: every walk and step counted once,
+    the figures those of one padded batch (loss to float round-off)."""
+    t = Trainer(ctf_data, tiny_train(max_steps=20))
+    t.fit(progress=False)
+    split = t.evals["val"]
+    whole = evaluate_split(t.net, t.emb, split, t.n_tasks, "bce", chunk=10**6)
+    small = evaluate_split(t.net, t.emb, split, t.n_tasks, "bce", chunk=3)
+    assert whole["steps"] == int(split.lengths.sum()) + split.n  # each step and each start
+    assert small.pop("loss") == pytest.approx(whole.pop("loss"), rel=1e-5)
+    assert small == whole
