@@ -76,10 +76,6 @@ def add_training(parser: argparse.ArgumentParser, lengths: bool = True) -> None:
     parser.add_argument("--reject-weight", type=float, default=t.reject_weight, metavar="W",
                         help="weight of the refusal loss on the engine's off-topic and "
                         f"ambiguous sentences (with --sentences; default {t.reject_weight})")
-    parser.add_argument("--spread-weight", type=float, default=t.spread_weight, metavar="W",
-                        help="weight of the state-spread term: each hidden state pulled to its "
-                        "automaton state's centroid, against drift in long dwells "
-                        f"(docs/distill.md; default {t.spread_weight:g}, 0: off)")
     parser.add_argument("--decoder-hidden", type=int, default=t.decoder_hidden, metavar="N",
                         help=f"width of the decoder's hidden layer (default {t.decoder_hidden})")
     parser.add_argument("--eval-every", type=int, default=t.eval_every, metavar="N",
@@ -167,7 +163,6 @@ def training_configs(args: argparse.Namespace) -> tuple[Any, Any, Any]:
             grounding=args.grounding, decoder_hidden=args.decoder_hidden, threads=args.threads,
             weight_decay=args.weight_decay, init_weight=args.init_weight,
             start_cell=args.start_cell, reject_weight=args.reject_weight,
-            spread_weight=args.spread_weight,
         )
         refine = RefineConfig(rounds=args.refine_rounds) if args.refine_rounds > 0 else None
     except ClareError as err:  # a config's own range check is bad usage here

@@ -105,18 +105,14 @@ class TrainConfig:
     init_weight: float = 2.0
     start_cell: bool = True
     reject_weight: float = 1.0
-    #: weight of the state-spread term (:func:`state_spread`): every hidden state pulled
-    #: towards the batch centroid of its (task, automaton state); 0 turns it off
-    spread_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if self.aux_loss not in ("bce", "mse"):
             raise DistillError(f"aux_loss must be 'bce' or 'mse', got {self.aux_loss!r}")
         if not 0.0 <= self.grounding <= 1.0:
             raise DistillError(f"grounding must be a probability, got {self.grounding}")
-        if min(self.weight_decay, self.init_weight, self.reject_weight, self.spread_weight) < 0:
-            raise DistillError("weight_decay, init_weight, reject_weight and spread_weight "
-                               "must be >= 0")
+        if self.weight_decay < 0 or self.init_weight < 0 or self.reject_weight < 0:
+            raise DistillError("weight_decay, init_weight and reject_weight must be >= 0")
         if self.batch_size < 1 or self.max_steps < 0 or self.eval_every < 1:
             raise DistillError("batch_size, eval_every must be >= 1 and max_steps >= 0")
         if self.lr_drops < 0 or not 0.0 < self.lr_factor < 1.0:
@@ -132,8 +128,6 @@ class TrainConfig:
             d.pop(k)
         if d["reject_weight"] == 1.0:  # the default: checkpoints from before it existed resume
             d.pop("reject_weight")
-        if d["spread_weight"] == 0.0:  # off: checkpoints from before it existed resume
-            d.pop("spread_weight")
         for k in ("lr_drops", "lr_factor"):  # how a plateau is met, not what is learned
             d.pop(k)
         return d
@@ -223,26 +217,6 @@ def _targets(info_tasks: int, n_out: int, task: torch.Tensor, states: torch.Tens
     idx = (states.clamp(min=0) + info_tasks)[..., None]
     u.scatter_(2, idx, valid[..., None].float())
     return u
-
-
-def state_spread(hidden: torch.Tensor, key: torch.Tensor) -> torch.Tensor:
-    """Mean squared distance of each hidden state to the centroid of the batch's hidden states
-    with the same ``key`` (task x automaton state; -1: padding, left out), the centroids
-    detached.
-
-    A state-regularised tracker (after Wang and Niepert, "State-Regularized Recurrent Neural
-    Networks", ICML 2019): h is pulled onto one point per automaton state, so a long dwell
-    cannot wander off it a little at a time; the output loss alone leaves h free to move
-    anywhere the decoder still reads the same state (docs/distill.md, *Holding a state*)."""
-    valid = key >= 0
-    h, k = hidden[valid], key[valid]
-    if not len(k):
-        return hidden.sum() * 0.0
-    uniq, inv = torch.unique(k, return_inverse=True)
-    sums = torch.zeros(len(uniq), h.shape[-1], dtype=h.dtype).index_add_(0, inv, h.detach())
-    counts = torch.bincount(inv, minlength=len(uniq)).to(h.dtype)
-    centroid = sums / counts[:, None]
-    return ((h - centroid[inv]) ** 2).sum(-1).mean()
 
 
 def output_loss(logits: torch.Tensor, u: torch.Tensor, n_tasks: int, kind: str) -> torch.Tensor:
@@ -432,9 +406,6 @@ class Trainer:
         valid = states >= 0
         per = output_loss(logits, u, self.n_tasks, LOSS)
         loss = per[valid].mean()
-        if self.config.spread_weight > 0:
-            key = torch.where(valid, task[:, None] * self.model_config.n_states + states, -1)
-            loss = loss + self.config.spread_weight * state_spread(hidden, key)
         if self.aux is not None and self.config.aux_weight > 0:
             if self.aux_states is not None:
                 valid = valid & torch.isin(states, self.aux_states)

@@ -14,7 +14,6 @@ from clare.distill.train import (
     Trainer,
     evaluate_split,
     load_checkpoint,
-    state_spread,
 )
 from clare.distill.walks import WalkConfig
 from clare.errors import DistillError
@@ -240,33 +239,10 @@ def test_slimmed_train_config_keeps_the_fingerprint_of_earlier_checkpoints():
     assert TrainConfig().fingerprint() == before
     # 16 then, and the plateau's lr_drops and lr_factor since (how a plateau is met is not part
     # of the fingerprint: a run from before resumes)
-    assert len(TrainConfig.__dataclass_fields__) == 19  # 18, and spread_weight since (0: off)
+    assert len(TrainConfig.__dataclass_fields__) == 18
     for gone in ("loss", "embed_noise", "sentence_mix", "decay", "clip", "stop_loss"):
         with pytest.raises(TypeError):
             TrainConfig(**{gone: 0})
-
-
-def test_state_spread_is_zero_exactly_when_each_state_sits_on_one_point():
-    """Law: the spread is 0 iff every hidden state equals the others of its key; padding
-    (key -1) never counts."""
-    h = torch.tensor([[[1.0, 0.0], [1.0, 0.0], [0.0, 2.0], [9.0, 9.0]]])
-    key = torch.tensor([[0, 0, 1, -1]])
-    assert float(state_spread(h, key)) == 0.0
-    h[0, 1] = torch.tensor([3.0, 0.0])  # key 0 now at 1 and 3: centroid 2, each 1 away
-    assert float(state_spread(h, key)) == pytest.approx(2 * 1.0 / 3)
-
-
-def test_spread_weight_pulls_each_automaton_state_onto_one_point(ctf_data):
-    def spread(weight: float) -> float:
-        t = Trainer(ctf_data, tiny_train(max_steps=60, spread_weight=weight))
-        t.fit(progress=False)
-        y, h0, events, ground, g_emb, task, states = t._batch()
-        with torch.no_grad():
-            hidden, _ = t.net.unroll(y, h0, events)
-        return float(state_spread(hidden, torch.where(
-            states >= 0, task[:, None] * t.model_config.n_states + states, -1)))
-
-    assert spread(1.0) < 0.5 * spread(0.0)
 
 
 def test_evaluation_does_not_depend_on_how_the_walks_are_chunked(ctf_data):
