@@ -23,6 +23,17 @@ over an existing scenario needs no new reward code:
             - a |u_i|^2 - k (collisions of robot i)
 
 The forward / regress terms are team terms (team events move a connected component together).
+
+On a step that ends the episode (a segment terminated: lost, done or won; not a time-out, whose
+value is bootstrapped), the shaping's next potential is 0, not the cost of the state the world is
+left in: ``r_i = w c_k,i(s) + ...`` (:func:`terminal_shaping`). Ng et al. (1999) need the
+potential of every absorbing state to be the same constant for the shaping to leave the optimal
+policy unchanged. Without it a segment lost in a world that resets an object pays the cost of
+the reset world, which depends on where the robots stood when it was lost: four flags' carry
+cost has each robot's distance to the key flag in it and a dropped flag goes back to its
+corner, so a carry lost after a distance x had been paid ``w x`` and was charged about
+``1.5 w x``, and a carrier that could not yet deliver learned to walk the flag *away* from the
+switch, towards the corner where losing it costs least (docs/benchmarks.md, "fifth session").
 """
 
 from __future__ import annotations
@@ -62,6 +73,17 @@ def of_own_state(per_state: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
     """(envs, robots) entry of each robot's own state ``q`` (envs, robots) from a
     (states, envs, robots) stack: :func:`all_costs`'s costs, or the scenario's ``subtask_done``."""
     return torch.gather(per_state, 0, q[None]).squeeze(0)
+
+
+def terminal_shaping(config: RewardConfig, reward: torch.Tensor, cost_now: torch.Tensor,
+                     terminated: torch.Tensor) -> torch.Tensor:
+    """``reward`` (envs, robots) of :func:`subtask_reward` with the potential of a terminal state
+    set to 0 where ``terminated`` (envs,) (module docstring): the shaping term ``w (c(s) -
+    gamma c(s'))`` becomes ``w c(s)``. ``cost_now`` is the ``cost_now`` given to
+    :func:`subtask_reward`. Time-outs are not terminations: do not pass them."""
+    if config.sparse:
+        return reward
+    return reward + config.shaping * config.gamma * cost_now * terminated.float()[:, None]
 
 
 def collisions(pos: torch.Tensor, radius: float) -> torch.Tensor:

@@ -47,7 +47,13 @@ import torch
 from clare.automata.automaton import Automaton
 from clare.automata.paths import distance_to_accept, shortest_word
 from clare.errors import SimulationError
-from clare.policy.rewards import RewardConfig, all_costs, of_own_state, subtask_reward
+from clare.policy.rewards import (
+    RewardConfig,
+    all_costs,
+    of_own_state,
+    subtask_reward,
+    terminal_shaping,
+)
 from clare.policy.scenarios import scenario_class
 from clare.policy.team_events import TeamEvents
 from clare.policy.tracking import event_columns
@@ -337,7 +343,9 @@ class SubtaskEnv:
                 ok = world_ok
             finals.append(self._obs(w))
             finals_h.append(w.h.clone())
-            rewards.append(sr.reward)
+            # a terminal state's potential is 0 (clare.policy.rewards): a lost segment pays
+            # the same shaping wherever the world was left, a time-out is bootstrapped
+            rewards.append(terminal_shaping(self.reward_cfg, sr.reward, cost_now, term))
             terms.append(term)
             truncs.append(trunc)
             succ.append(ok & (term | trunc))

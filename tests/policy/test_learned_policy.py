@@ -241,6 +241,42 @@ def test_letting_go_on_the_switch_pays_more_than_holding_on(tracker, tasks):
     assert (release["reward"][:b] > hold["reward"][:b] + 2.0).all()
 
 
+def test_a_lost_carry_pays_the_same_wherever_the_flag_was_lost(tracker, tasks):
+    """Regression: four flags' carriers learned to walk the key flag *away* from the switch
+    (docs/benchmarks.md, "fifth session"). A dropped flag goes back to its corner and the
+    segment is lost; the shaping then paid the potential of that reset world, in which each
+    robot's distance to the flag (now at its corner) counts, so a carry lost after going
+    towards the switch returned less than one lost where it started. With the potential of a
+    terminal state 0 (Ng et al. 1999) a lost segment's return does not depend on where it was
+    lost: the carrier is paid for carrying only by delivering."""
+    from clare.policy.rewards import RewardConfig
+
+    def carry_then_drop(towards: bool) -> float:
+        torch.manual_seed(0)  # the same world both times
+        env, w = _red_carry_in_flight(tracker, tasks, straggler=False)
+        env.reward_cfg = RewardConfig(action_cost=0.0, collision_cost=0.0)  # shaping alone
+        b = ENV.n_envs
+        total = torch.zeros(b)
+        for _ in range(6):  # about 0.14 towards the switch (or standing), holding on
+            act = torch.zeros(env.n_worlds, 3, 3)
+            act[:b, :, 2] = 1.0
+            if towards:
+                to = w.sc.switch_pos - w.sc.robot_pos()[:, 0]
+                act[:b, 0, :2] = to / torch.linalg.vector_norm(to, dim=-1, keepdim=True)
+            out = env.step(act)
+            assert not out["terminated"][:b].any()
+            total += out["reward"][:b, 0]
+        act = torch.zeros(env.n_worlds, 3, 3)
+        act[:b, 0, 2] = -1.0  # let go off the switch: the flag goes home, the team loses it
+        out = env.step(act)
+        assert out["terminated"][:b].all() and not out["success"][:b].any()
+        assert not bool(w.sc.flags.placed[:, w.sc.key].any())
+        return total + out["reward"][:b, 0]
+
+    went, stood = carry_then_drop(True), carry_then_drop(False)
+    assert torch.allclose(went, stood, atol=1e-4), (went, stood)
+
+
 def _red_carry_in_flight(tracker, tasks, straggler: bool = True):
     """SubtaskEnv (no random drops) on the red task's ``switch`` sub-task: robot 0 carries the
     red flag in the middle of room A, robot 1 beside it, robot 2 beside it too or, with
