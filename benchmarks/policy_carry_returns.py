@@ -7,7 +7,11 @@ segments of the four colours only, the segment rules and the reward of training)
   flag to the switch and lets go on it, escorts wait around the switch), with a *leak*: each
   step the carrier lets go with probability ``leak`` wherever it is, as the trained stochastic
   policy did (its sampled grip fell below 0 in 4-8% of carried steps, docs/benchmarks.md);
-* ``hold``: nobody moves, the carrier keeps the flag (the same leak).
+* ``hold``: nobody moves, the carrier keeps the flag (the same leak);
+* ``to_switch`` / ``to_corner``: a carrier that has not learned to let go: it takes the flag
+  to the switch, or back to the flag's corner, and holds it there (grip "hold", the same
+  leak); the others follow the flag. Which of the two returns more is the gradient a policy
+  gets before it can deliver.
 
 Per segment and robot it sums the reward (undiscounted, and discounted by PPO's gamma from the
 segment's first step) and splits it into the rule's terms (:mod:`clare.policy.rewards`):
@@ -62,6 +66,21 @@ class _Recorder:
         return sr
 
 
+def _carry_to(sc, controller: str) -> torch.Tensor:
+    """(envs, robots, 3): the carrier to the switch or the key flag's corner, grip "hold";
+    the others to the key flag (with the scripted skills' motion layer)."""
+    from clare.policy.skills import motion, route
+
+    pos = sc.robot_pos()
+    k = sc.key
+    carrying = sc.flags.carrying(sc.n_robots)[..., k]
+    goal = sc.switch_pos if controller == "to_switch" else sc.flags.origin[:, k]
+    target = torch.where(carrying[..., None], goal[:, None].expand_as(pos),
+                         sc.flags.pos[:, k, None].expand_as(pos))
+    force = motion(sc, pos, route(sc, pos, target))
+    return torch.cat([force, torch.ones_like(force[..., :1])], dim=-1)
+
+
 def _run(controller: str, leak: float, args, tasks, tracker, gamma: float) -> dict:
     import clare.policy.rl_env as rl_env
     from clare.policy.rl_env import EnvConfig, SubtaskEnv
@@ -92,9 +111,11 @@ def _run(controller: str, leak: float, args, tasks, tracker, gamma: float) -> di
                 sc = w.sc
                 if controller == "oracle":
                     a = oracles[k].act(w.q.numpy())
-                else:
+                elif controller == "hold":
                     a = torch.zeros(b, n, 3)
                     a[..., 2] = 1.0
+                else:
+                    a = _carry_to(sc, controller)
                 carrier = sc.flags.carrier[:, sc.key]
                 leaky = (torch.rand(b, generator=gen) < leak) & (carrier >= 0)
                 rows = torch.arange(b)[leaky]
@@ -156,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--gamma", type=float, default=0.99, help="PPO's discount")
     p.add_argument("--leak", type=float, nargs="+", default=[0.0, 0.02, 0.05, 0.08])
     p.add_argument("--controllers", nargs="+", default=["oracle", "hold"],
-                   choices=("oracle", "hold"))
+                   choices=("oracle", "hold", "to_switch", "to_corner"))
     p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                    help="a four_flags keyword (a float), e.g. drop_prob=0")
     p.add_argument("--json", default=None)
