@@ -128,9 +128,12 @@ def _run(controller: str, leak: float, args, tasks, tracker, gamma: float) -> di
             disc = gamma ** t_seg
             for k, c in enumerate(rec.calls):
                 sl = slice(k * b, (k + 1) * b)
-                for term in (*TERMS, "total"):
+                paid = out["reward"][sl]  # what training is paid: the shaping at a
+                for term in TERMS:  # terminal step included (rewards.terminal_shaping)
                     acc[term][sl] += c[term]
-                acc["discounted"][sl] += disc[sl, None] * c["total"]
+                acc["shaping"][sl] += paid - c["total"]
+                acc["total"][sl] += paid
+                acc["discounted"][sl] += disc[sl, None] * paid
             t_seg += 1
             done = out["terminated"] | out["truncated"]
             for i in done.nonzero().flatten().tolist():
