@@ -5,12 +5,14 @@ spread around each automaton state's centroid (docs/distill.md, *Holding a state
     python benchmarks/distill_dwell.py MODEL_DIR [MODEL_DIR ...] [--words 32] [--steps 10000]
         [--seed 11]
 
-From every start the verifier uses by default (the initial state, each state's description;
-snapped as `Tracker.reset` runs them), ``--words`` coverage walks and as many dwell walks (runs
-of mean 200) of ``--steps`` steps, on a seed that is not the verifier's (its default is 0).
-Per model and task: the share of words on which the decoded state leaves the DFA's at some
-step, the median first step of those, and, over the coverage walks, the spread (mean squared
-distance of h to its state's centroid) and the smallest distance between two centroids.
+The check is `clare.verify.robustness.check` itself: from every start the verifier uses by
+default (the initial state, each state's description; snapped as `Tracker.reset` runs them),
+``--words`` coverage walks and as many dwell walks (runs of mean 200) of ``--steps`` steps, on a
+seed that is not the verifier's (its default is 0). Per model and task: the words on which the
+decoded state leaves the DFA's at some step, the starts with such a word, the earliest such
+step, and, over ``--words`` further coverage walks per start, the spread (mean squared distance
+of h to its spec state's centroid, weighted by visits) and the smallest distance between two
+centroids.
 With two or more models the ratios to the first are printed.
 """
 
@@ -23,67 +25,57 @@ import numpy as np
 import torch
 
 from clare.distill import Tracker
-from clare.verify import settings
+from clare.verify import robustness
 from clare.verify.pair import Pair
 from clare.verify.sul import concat
 from clare.verify.tracker import TrackerSUL
 from clare.verify.walks import WalkSampler
 
 
+def spread(pair: Pair, words: int, steps: int, rng: np.random.Generator) -> tuple[float, float]:
+    """(visit-weighted mean squared distance of h to its spec state's centroid, the smallest
+    distance between two centroids) over ``words`` coverage walks of ``steps`` steps from
+    every start."""
+    sampler, starts = WalkSampler(pair), pair.starts()
+    w = np.concatenate([sampler.sample(words, steps, rng, pair.spec_state(s),
+                                       min_length=steps)[0] for s in starts])
+    h = concat(pair.sut, [pair.sut.initial(words, s) for s in starts])
+    q = np.repeat([pair.spec_state(s) for s in starts], words).astype(np.int64)
+    n = len(pair.spec.states)
+    sums, counts, sq = None, torch.zeros(n, dtype=torch.double), torch.zeros(n, dtype=torch.double)
+    for t in range(steps + 1):
+        if t:
+            h, q = pair.sut.step(h, w[:, t - 1]), pair.spec_sul.step(q, w[:, t - 1])
+        hv, qt = h.reshape(len(q), -1).double(), torch.as_tensor(q)
+        if sums is None:
+            sums = torch.zeros(n, hv.shape[1], dtype=torch.double)
+        sums.index_add_(0, qt, hv)
+        counts += torch.bincount(qt, minlength=n).double()
+        sq.index_add_(0, qt, (hv**2).sum(-1))
+    seen = counts > 0
+    c = sums[seen] / counts[seen, None]
+    per = sq[seen] / counts[seen] - (c**2).sum(-1)  # E||h - c||^2 = E||h||^2 - ||c||^2
+    gap = torch.cdist(c, c) + torch.eye(len(c), dtype=torch.double) * 1e9
+    return float((per * counts[seen] / counts[seen].sum()).sum()), float(gap.min())
+
+
 def measure(model: str, words: int, steps: int, seed: int) -> dict[str, dict[str, float]]:
+    """Per task: `clare verify`'s robustness check at ``words`` walks of each kind per start
+    (its own counts, read back per start) and the spread of the coverage walks."""
     tracker = Tracker.load(model)
     out = {}
     for a in tracker.automata():
         pair = Pair(a, TrackerSUL(tracker, a, snap=True))
-        sampler = WalkSampler(pair)
-        rng = np.random.default_rng(seed)
-        starts = pair.starts()
-        parts, q0 = [], []
-        for s in starts:
-            q = pair.spec_state(s)
-            for run_mean in (None, settings.DWELL_MEAN):
-                kw = {} if run_mean is None else {"run_mean": run_mean}
-                parts.append(sampler.sample(words, steps, rng, q, min_length=steps, **kw)[0])
-                q0 += [q] * words
-        w = np.concatenate(parts)
-        coverage = np.tile(np.repeat([True, False], words), len(starts))
-        h = concat(pair.sut, [pair.sut.initial(2 * words, s) for s in starts])
-        q = np.asarray(q0, dtype=np.int64)
-        first = np.full(len(q), -1, dtype=np.int64)
-        d = None
-        sums = counts = sq = None
-        for t in range(steps + 1):
-            if t:
-                h = pair.sut.step(h, w[:, t - 1])
-                q = pair.spec_sul.step(q, w[:, t - 1])
-            bad = (pair.label_map[q] != pair.sut.output(h)) & (first < 0)
-            first[bad] = t
-            hv = h.reshape(len(q), -1).double()[torch.as_tensor(coverage)]
-            qc = torch.as_tensor(q[coverage])
-            if d is None:
-                d = hv.shape[1]
-                n = len(a.states)
-                sums, counts, sq = torch.zeros(n, d, dtype=torch.double), torch.zeros(n), \
-                    torch.zeros(n, dtype=torch.double)
-            sums.index_add_(0, qc, hv)
-            counts += torch.bincount(qc, minlength=len(counts)).float()
-            sq.index_add_(0, qc, (hv**2).sum(-1))
-        seen = counts > 0
-        c = sums[seen] / counts[seen, None].double()
-        # E||h - c||^2 = E||h||^2 - ||c||^2, per state, weighted by visits
-        spread = (sq[seen] / counts[seen].double() - (c**2).sum(-1))
-        weight = counts[seen].double() / counts[seen].sum()
-        gap = torch.cdist(c, c) + torch.eye(len(c), dtype=torch.double) * 1e9
-        failed = first >= 0
-        out[a.name] = {
-            "words": int(len(q)),
-            "failed": int(failed.sum()),
-            "failed_coverage": int((failed & coverage).sum()),
-            "failed_dwell": int((failed & ~coverage).sum()),
-            "median_first_step": float(np.median(first[failed])) if failed.any() else None,
-            "spread": round(float((spread * weight).sum()), 5),
-            "min_centroid_gap": round(float(gap.min()), 4),
-        }
+        verdict = robustness.check(pair, steps=steps, words_per_start=words, seed=seed)
+        per_start = verdict.counts["per_start"]
+        total = verdict.counts["words"]
+        failed = total - sum(p["words_agreeing"] for p in per_start)
+        firsts = [p["first_divergence"] for p in per_start if p["first_divergence"] is not None]
+        s, gap = spread(pair, words, steps, np.random.default_rng(seed))
+        out[a.name] = {"words": total, "failed": failed,
+                       "starts_failed": sum(not p["passed"] for p in per_start),
+                       "earliest_first_step": min(firsts) if firsts else None,
+                       "spread": round(s, 5), "min_centroid_gap": round(gap, 4)}
     return out
 
 
@@ -100,9 +92,9 @@ def main() -> None:
     base = results[args.models[0]]
     for m, per in results.items():
         for task, r in per.items():
-            line = (f"{m} {task}: failed {r['failed']}/{r['words']} words (coverage "
-                    f"{r['failed_coverage']}, dwell {r['failed_dwell']}), median first step "
-                    f"{r['median_first_step']}, spread {r['spread']}, smallest centroid gap "
+            line = (f"{m} {task}: failed {r['failed']}/{r['words']} words from "
+                    f"{r['starts_failed']} start(s), earliest at step "
+                    f"{r['earliest_first_step']}, spread {r['spread']}, smallest centroid gap "
                     f"{r['min_centroid_gap']}")
             if m != args.models[0]:
                 b = base[task]
