@@ -207,6 +207,18 @@ def add_starts(parser: argparse.ArgumentParser) -> None:
                         f"sentence's own hidden state (default {START_MODE}; docs/verify.md)")
 
 
+def add_stepping(parser: argparse.ArgumentParser) -> None:
+    """``--stepping snap|raw``: how a distilled tracker steps, run and checked (default:
+    :data:`clare.distill.stepping.STEP_MODE`, the way ``Tracker.step`` runs)."""
+    from clare.distill.stepping import STEP_MODE, STEP_MODES
+
+    parser.add_argument("--stepping", choices=STEP_MODES, default=STEP_MODE,
+                        help="'snap': after every step the tracker goes on from the canonical "
+                        "hidden state of the state it decodes to, a finite machine that the "
+                        "closure check proves for words of every length; 'raw': the network's "
+                        f"own hidden state (default {STEP_MODE}; docs/verify.md)")
+
+
 def suite_config(args: argparse.Namespace) -> Any:
     """The :class:`~clare.verify.settings.SuiteConfig` of :func:`add_verification`'s options
     (0 skips a method), range-checked; ``args.seed`` seeds the checks' random words."""

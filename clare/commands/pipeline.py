@@ -55,6 +55,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     options.add_training(parser, lengths=False)
     options.add_verification(parser, lengths=False)
     options.add_starts(parser)
+    options.add_stepping(parser)
     parser.add_argument("--force", action="store_true", help="redo every stage")
 
 
@@ -74,6 +75,8 @@ class Settings:
     suite: SuiteConfig
     #: how sentence starts run and are checked (clare.distill.starts)
     starts: str
+    #: how every step runs and is checked (clare.distill.stepping)
+    stepping: str
     threads: int
     force: bool
 
@@ -224,7 +227,7 @@ def verify_stage(s: Settings, c: Compiled, d: Distilled,
                for a, p in zip(c.automata, c.paraphrases, strict=True)}
     heldout = {k: v for k, v in heldout.items() if v}
     key = stage_key("verify", distill=d.key, model=d.model_hash, suite=s.suite.to_dict(),
-                    heldout=heldout, starts=s.starts)
+                    heldout=heldout, starts=s.starts, stepping=s.stepping)
     cert_path = s.out / "certificate.json"
     seconds = record.cached("verify", key)
     if seconds is not None and cert_path.is_file():
@@ -235,7 +238,8 @@ def verify_stage(s: Settings, c: Compiled, d: Distilled,
         with torch_threads(s.threads):
             bundle, extracted = verify_tracker(d.tracker, s.out / "model", s.suite,
                                                sentences_by_task=heldout or None,
-                                               model=d.model_hash, starts=s.starts)
+                                               model=d.model_hash, starts=s.starts,
+                                               stepping=s.stepping)
         certificate.write(bundle, cert_path)
         for name, x in extracted.items():
             (s.out / "extracted").mkdir(exist_ok=True)
@@ -247,7 +251,7 @@ def verify_stage(s: Settings, c: Compiled, d: Distilled,
 
 
 def rollouts(c: Compiled, d: Distilled, v: Verified, seed: int,
-             starts: str) -> dict[str, list]:
+             starts: str, stepping: str) -> dict[str, list]:
     """The report's rollout tables per automaton: a coverage walk from the initial state, and
     every counterexample of the certificate replayed on the tracker."""
     import numpy as np
@@ -260,7 +264,8 @@ def rollouts(c: Compiled, d: Distilled, v: Verified, seed: int,
     certs = {cert.automaton.name: cert for cert in v.bundle.certificates}
     tables: dict[str, list] = {}
     for a in c.automata:
-        pair = Pair(a, TrackerSUL(d.tracker, a, snap=starts == "snap"))
+        pair = Pair(a, TrackerSUL(d.tracker, a, snap=starts == "snap",
+                                  step_snap=stepping == "snap"))
         words, lengths = WalkSampler(pair, noise=0.0).sample(
             1, 12, np.random.default_rng(seed), a.initial, min_length=12)
         rows = [("A coverage walk from the initial state",
@@ -281,7 +286,7 @@ def report_stage(s: Settings, c: Compiled, d: Distilled, v: Verified,
     from clare.verify import report
 
     t0 = time.perf_counter()
-    tables = rollouts(c, d, v, s.train.seed, s.starts)
+    tables = rollouts(c, d, v, s.train.seed, s.starts, s.stepping)
     stages.append(report.StageRecord("report", "done", time.perf_counter() - t0))
     return report.write(s.out, c.automata, v.bundle, tables, d.metrics.history, stages,
                         title="clare pipeline: " + ", ".join(a.name for a in c.automata))
@@ -304,7 +309,7 @@ def settings(args: argparse.Namespace) -> Settings:
         raise UsageError(f"{out} is a file, not a folder", hint="give --out a folder")
     check_writable(out / "stages.json", what="pipeline record")
     return Settings(tuple(args.tasks), out, args.encoder, data, train, refine, suite,
-                    args.starts, args.threads, args.force)
+                    args.starts, args.stepping, args.threads, args.force)
 
 
 def run(args: argparse.Namespace) -> int:

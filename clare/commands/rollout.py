@@ -9,7 +9,9 @@ with none; a word starting with ``-`` is passed as ``--word=-;spotted_enemy``.
 The decoded task and start state are printed with their probabilities; below ``--threshold``
 (default 0.6) the command refuses (exit 1) and names the two best candidates. ``--starts snap``
 (the default, :mod:`clare.distill.starts`) goes on from the decoded state's canonical hidden state
-(what ``clare verify`` checked), ``--starts raw`` from the sentence's own.
+(what ``clare verify`` checked), ``--starts raw`` from the sentence's own. ``--stepping snap``
+(the default, :mod:`clare.distill.stepping`) snaps every step to the decoded state's canonical
+hidden state, ``--stepping raw`` runs the network's own.
 
 ``--json`` prints ``{"task": name, "start": {...}, "steps": [{"state": name, "task": name,
 "events": [...], "outputs": {label: probability}}]}`` (``task``: the task decoded at the
@@ -42,6 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from clare.commands import options
 
     options.add_starts(parser)
+    options.add_stepping(parser)
     # the flag of the release before snapping became the default
     parser.add_argument("--snap", dest="starts", action="store_const", const="snap",
                         help=argparse.SUPPRESS)
@@ -50,11 +53,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def rollout(tracker, task: str, init: str | None, word: list,  # noqa: ANN001
-            threshold: float | None = None, snap: bool | None = None) -> dict:
+            threshold: float | None = None, snap: bool | None = None,
+            step_snap: bool | None = None) -> dict:
     """The rollout as the JSON document (module docstring)."""
     vectors = [tracker.vector(step) for step in word]
     steps = []
-    state, probs, _ = tracker.reset(task, init, threshold=threshold or None, snap=snap)
+    state, probs, _ = tracker.reset(task, init, threshold=threshold or None, snap=snap,
+                                    step_snap=step_snap)
     outs = [(state, probs, [])]
     for step, v in zip(word, vectors, strict=True):
         state, probs, _ = tracker.step(v[None])
@@ -100,7 +105,8 @@ def run(args: argparse.Namespace) -> int:
     if args.threshold is not None and not 0.0 <= args.threshold <= 1.0:
         raise UsageError(f"--threshold must be in [0, 1], got {args.threshold}")
     threshold = THRESHOLD if args.threshold is None else args.threshold
-    doc = rollout(tracker, args.task, args.init, word, threshold, args.starts == "snap")
+    doc = rollout(tracker, args.task, args.init, word, threshold, args.starts == "snap",
+                  args.stepping == "snap")
     if args.json:
         print(json.dumps(doc, indent=1))
         return 0

@@ -34,6 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "(e.g. mypkg.rnn:load); needs --task FILE")
     options.add_verification(parser)
     options.add_starts(parser)
+    options.add_stepping(parser)
     parser.add_argument("--init-sentences", metavar="FILE",
                         help="sentences per state for NL initialisation (JSON object or "
                         "'state: sentence' lines)")
@@ -154,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
     tracker = Tracker.load(model_dir)
     with torch_threads(args.threads):
         cert, extractions = verify_tracker(tracker, model_dir, config, sentences, args.task,
-                                           starts=args.starts)
+                                           starts=args.starts, stepping=args.stepping)
     certificate.write(cert, out)  # atomic
     if extractions:
         from clare.automata.io_json import dump

@@ -43,6 +43,7 @@ import torch
 from clare.distill.checkpoint import finite, read_model
 from clare.distill.model import TrackerNet
 from clare.distill.starts import snapping
+from clare.distill.stepping import snapping_steps
 from clare.errors import DistillError
 
 TextOrTexts = str | Sequence[str | None] | np.ndarray | torch.Tensor | None
@@ -132,6 +133,10 @@ class Tracker:
         self.decisions: list[StartDecision] = []
         #: rows per chunk of a large batched step (see ``advance``)
         self.chunk = 128
+        #: whether :meth:`step` snaps (:mod:`clare.distill.stepping`), and each robot's task
+        self._step_snap = False
+        self._task_idx: torch.Tensor | None = None
+        self._tables: dict[int, tuple[torch.Tensor, torch.Tensor]] = {}
 
     # -- loading -----------------------------------------------------------------------------
 
@@ -299,7 +304,8 @@ class Tracker:
 
     def reset(self, task_text: TextOrTexts, init_text: TextOrTexts = None,
               batch: int = 1, *, threshold: float | None = None,
-              snap: bool | None = None) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
+              snap: bool | None = None,
+              step_snap: bool | None = None) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
         """Start B robots on a task (optionally in the sub-task ``init_text`` names).
 
         What the start step decoded is in :attr:`decisions` (one :class:`StartDecision` per
@@ -310,7 +316,9 @@ class Tracker:
         canonical ones: the context of its ``TASK`` sentence and the start step from h0 = 0
         (the initial state) or from E(the decoded state's description), exactly the starts
         ``clare verify`` checks. ``snap=None``: :data:`clare.distill.starts.START_MODE`
-        (snap), the mode ``clare verify`` and the pipeline check by default."""
+        (snap), the mode ``clare verify`` and the pipeline check by default. ``step_snap``:
+        whether each later :meth:`step` snaps to the canonical state of the decoded task
+        (:mod:`clare.distill.stepping`; None: :data:`~clare.distill.stepping.STEP_MODE`)."""
         snap = snapping(snap)
         ctx = self.context(task_text)
         h = self.start(ctx, init_text, batch)
@@ -325,6 +333,8 @@ class Tracker:
             decisions = [replace(d, snapped=True) for d in decisions]
         self._ctx, self._h = ctx, h
         self.decisions = decisions
+        self._step_snap = snapping_steps(step_snap)
+        self._task_idx = torch.tensor([self.tasks.index(d.task) for d in decisions])
         return self._result()
 
     def decide(self, h: torch.Tensor) -> list[StartDecision]:
@@ -389,6 +399,36 @@ class Tracker:
         init = None if state == info.get("initial") else self.description(j, state)
         return ctx, self.start(ctx, init or None, 1)
 
+    def canonical_table(self, task: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """The canonical hidden state of every state of task ``task`` (:meth:`canonical`) as
+        rows ``[len(states), d]`` of the family's state order, and a mask of the rows that are
+        states of the task (the others are zero). Memoised."""
+        if task not in self._tables:
+            name = self.tasks[task]
+            table = torch.zeros(len(self.states), self.dim)
+            mask = torch.zeros(len(self.states), dtype=torch.bool)
+            for state in self._task_states(name):
+                q = self.states.index(state)
+                table[q] = self.canonical(name, state)[1][0]
+                mask[q] = True
+            self._tables[task] = (table, mask)
+        return self._tables[task]
+
+    @torch.no_grad()
+    def snap_hidden(self, h: torch.Tensor, task: int | torch.Tensor) -> torch.Tensor:
+        """Every row of ``h`` replaced by the canonical hidden state of the state it decodes to
+        in its task (``task``: one index for all rows, or one per row); rows that decode to a
+        state of no such task are kept (:mod:`clare.distill.stepping`)."""
+        state = self.outputs(h).state
+        tasks = torch.as_tensor(task).expand(h.shape[0]) if torch.as_tensor(task).dim() == 0 \
+            else torch.as_tensor(task)
+        out = h.clone()
+        for j in torch.unique(tasks).tolist():
+            table, mask = self.canonical_table(int(j))
+            rows = (tasks == j) & mask[state]
+            out[rows] = table[state[rows]]
+        return out
+
     def _snap(self, decisions: list[StartDecision]) -> tuple[torch.Tensor, torch.Tensor]:
         memo: dict[tuple[str, str], tuple[torch.Tensor, torch.Tensor]] = {}
         ctxs, hs = [], []
@@ -409,6 +449,8 @@ class Tracker:
         if self._h is None or self._ctx is None:
             raise DistillError("call reset(task_text) before step(events)")
         self._h = self.advance(self._h, events, self._ctx)
+        if self._step_snap:
+            self._h = self.snap_hidden(self._h, self._task_idx)
         return self._result()
 
     def _result(self) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
@@ -416,10 +458,11 @@ class Tracker:
         return out.state.numpy(), out.probs.numpy(), self._h
 
     def bind(self, task_text: str, automaton: str | None = None, *,
-             snap: bool = False) -> BoundTracker:
+             snap: bool = False, step_snap: bool = False) -> BoundTracker:
         """This tracker fixed to one task (the ``clare.verify`` protocol, module docstring);
-        ``snap``: sentence starts are snapped as :meth:`reset` snaps them."""
-        return BoundTracker(self, task_text, automaton, snap=snap)
+        ``snap``: sentence starts are snapped as :meth:`reset` snaps them; ``step_snap``: every
+        step snaps as :meth:`step` does after ``reset(step_snap=True)``."""
+        return BoundTracker(self, task_text, automaton, snap=snap, step_snap=step_snap)
 
     # -- timing --------------------------------------------------------------------------------
 
@@ -452,10 +495,11 @@ class BoundTracker:
     takes_sentences = True
 
     def __init__(self, tracker: Tracker, task_text: str, automaton: str | None = None, *,
-                 snap: bool = False) -> None:
+                 snap: bool = False, step_snap: bool = False) -> None:
         self.tracker = tracker
         self.task_text = task_text
         self.snap = snap
+        self.step_snap = step_snap
         self.ctx = tracker.context(task_text)
         self.events = tracker.events
         self.labels = tracker.states
@@ -491,7 +535,8 @@ class BoundTracker:
 
     @torch.no_grad()
     def step_hidden(self, h: torch.Tensor, events: Any) -> torch.Tensor:
-        return self.tracker.advance(h, events, self.ctx)
+        h = self.tracker.advance(h, events, self.ctx)
+        return self.tracker.snap_hidden(h, self.task_index) if self.step_snap else h
 
     @torch.no_grad()
     def decode(self, h: torch.Tensor) -> torch.Tensor:

@@ -98,8 +98,12 @@ class TrackerLayer:
 
     def reset(self, batch: int) -> np.ndarray:
         """Start every robot from the task's sentence (h0 = 0: the initial state, thesis 4.5);
-        the tracker's own decoded start state is used, not the automaton's."""
-        state_idx, _probs, self.h = self.tracker.reset(self.instruction, batch=batch)
+        the tracker's own decoded start state is used, not the automaton's. Steps run raw
+        (:mod:`clare.distill.stepping`): the learned policies are trained on the raw hidden
+        state (``SubtaskEnv`` steps the network itself), and a snapped one is an input they never
+        saw."""
+        state_idx, _probs, self.h = self.tracker.reset(self.instruction, batch=batch,
+                                                       step_snap=False)
         q = self._map(state_idx, batch)
         self.unknown_steps = 0  # counted over steps only
         return q

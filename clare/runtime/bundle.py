@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from clare.distill.starts import snapping
+from clare.distill.stepping import snapping_steps
 from clare.runtime import engines
 from clare.runtime.manifest import BundleError, read
 
@@ -110,6 +111,9 @@ class Bundle:
         self._task: np.ndarray | None = None
         self._single = True
         self._hot: engines._Hot | None = None  # the numpy engine's one-robot path, after reset
+        #: whether steps snap (clare.distill.stepping); canonical (h, logits) per (task, state)
+        self._step_snap = False
+        self._canon: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._desc0: list[str] = []
         self._n1 = (len(self.events),)
         self._pad: np.ndarray | None = None  # h of a team whose other robots are not ours
@@ -162,13 +166,16 @@ class Bundle:
     # -- stepping ------------------------------------------------------------------------------
 
     def reset(self, instruction: Texts = None, *, task: str | Sequence[str] | None = None,
-              init: Texts = None, batch: int = 1, snap: bool | None = None) -> Step:
+              init: Texts = None, batch: int = 1, snap: bool | None = None,
+              step_snap: bool | None = None) -> Step:
         """Start ``batch`` robots on an instruction (sentence) or task (name); returns the
         decoded start step. ``snap`` (default :data:`clare.distill.starts.START_MODE`, as
         ``Tracker.reset``): each robot goes on from the canonical start of the task and state
         its start step decoded (the task's own sentence, h0 = 0 or E(the state's description)),
         the start ``clare verify`` checks; a decoded state that is not a state of the decoded
-        task is refused (:class:`BundleError`)."""
+        task is refused (:class:`BundleError`). ``step_snap`` (default
+        :data:`clare.distill.stepping.STEP_MODE`, as ``Tracker.reset``): every later step goes
+        on from the canonical hidden state of the state it decodes to in the robot's task."""
         if (instruction is None) == (task is None):
             raise BundleError("give an instruction or a task name (one of them)")
         if task is not None:
@@ -204,6 +211,7 @@ class Bundle:
         self._task = np.asarray([decoded_task[r] if (j := idx[r if len(idx) > 1 else 0]) is None
                                  else j for r in range(rows)], dtype=np.int64)
         self._single = rows == 1 and batch == 1
+        self._step_snap = snapping_steps(step_snap)
         self._hot = None
         if self._single and isinstance(self.engine, engines.NumpyEngine):
             self._hot = self.engine.one_robot(h, ctx, self._nt)
@@ -227,14 +235,35 @@ class Bundle:
                         f"cannot snap: the start decodes to {name!r}, which is not a sub-task "
                         f"of {self.tasks[j]!r}", hint="rephrase the instruction, or reset with "
                         "snap=False to run the sentence's own start")
-                c = self.engine.context(self.embed([a["task"]]))
-                h0 = np.zeros((1, self.engine_dim), dtype=np.float32)
-                if name != a.get("initial") and self._desc[j][q]:  # as Tracker.canonical
-                    h0 = self.embed([self._desc[j][q]])
-                hc, lc = self.engine.start(h0, c)
-                memo[key] = (c[0], hc[0], lc[0])
+                memo[key] = self._canonical(j, q)
             ctx[r], h[r], logits[r] = memo[key]
         return ctx, h, logits
+
+    def _canonical(self, j: int, q: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(context, h, logits) of task ``j`` started in state ``q`` as ``Tracker.canonical``
+        starts it: the task's own sentence, h0 = 0 for its initial state, else E(description)."""
+        if (j, q) not in self._canon:
+            a = self.automata[j]
+            c = self.engine.context(self.embed([a["task"]]))
+            h0 = np.zeros((1, self.engine_dim), dtype=np.float32)
+            if self.states[q] != a.get("initial") and self._desc[j][q]:
+                h0 = self.embed([self._desc[j][q]])
+            hc, lc = self.engine.start(h0, c)
+            self._canon[(j, q)] = (c[0].copy(), hc[0].copy(), lc[0].copy())
+        return self._canon[(j, q)]
+
+    def _in_task(self, j: int, q: int) -> bool:
+        return self.states[q] in {st["name"] for st in self.automata[j]["states"]}
+
+    def _snap_steps(self, h: np.ndarray, logits: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every row replaced by the canonical state of the state it decodes to in its task
+        (rows decoding to a state of no such task are kept; :mod:`clare.distill.stepping`)."""
+        states = logits[:, self._nt :].argmax(-1)
+        h, logits = h.copy(), logits.copy()
+        for r, (j, q) in enumerate(zip(self._task.tolist(), states.tolist(), strict=True)):
+            if self._in_task(j, q):
+                _, h[r], logits[r] = self._canonical(j, q)
+        return h, logits
 
     @property
     def engine_dim(self) -> int:
@@ -315,6 +344,8 @@ class Bundle:
                               f"{self._h.shape[0]} robot(s) on {len(self.events)} events "
                               f"{list(self.events)}")
         self._h, logits = self.engine.step(self._h, events.astype(np.float32), self._ctx)
+        if self._step_snap:
+            self._h, logits = self._snap_steps(self._h, logits)
         return self._result(logits)
 
     def _step_one(self, events: np.ndarray) -> Step:
@@ -323,8 +354,16 @@ class Bundle:
         hot = self._hot
         j, s, t = hot(events)
         one = hot.one
+        logits = one.logits[j]
+        if self._step_snap and self._in_task(int(self._task[0]), s):
+            _, hc, logits = self._canonical(int(self._task[0]), s)
+            one.load(hc[None], self._ctx)  # the canonical state becomes the current one
+            j = one.cur
+            s = int(logits[self._nt :].argmax())
+            t = int(logits[: self._nt].argmax())
+            logits = logits[None]
         self._h = one.h[j]
-        return Step(self.states[s], self._desc0[s], None, s, self.tasks[t], one.logits[j])
+        return Step(self.states[s], self._desc0[s], None, s, self.tasks[t], logits)
 
     def _result(self, logits: np.ndarray) -> Step:
         nt = self._nt

@@ -26,7 +26,7 @@ from clare.verify.sul import Start
 class BundleSUL:
     """One task of a bundle as a system under test (labels: states, then ``<task NAME>``)."""
 
-    def __init__(self, bundle: Any, automaton: Automaton) -> None:
+    def __init__(self, bundle: Any, automaton: Automaton, step_snap: bool = False) -> None:
         if automaton.name not in bundle.tasks:
             raise VerificationError(f"the bundle knows the tasks {list(bundle.tasks)}, not "
                                     f"{automaton.name!r}")
@@ -40,6 +40,10 @@ class BundleSUL:
         self.descriptions = {s.name: s.description for s in automaton.states}
         self.ctx = self.engine.context(bundle.embed([self.task_text]))
         self._nt = len(bundle.tasks)
+        #: steps snap as ``Bundle.step`` after ``reset(step_snap=True)`` (closure check)
+        self.step_snap = step_snap
+        self._canon_rows = [q for q, name in enumerate(bundle.states)
+                            if bundle._in_task(self.task_index, q)]
 
     def _sentence(self, start: Start) -> str:
         text = start.sentence or self.descriptions.get(start.state)
@@ -55,7 +59,25 @@ class BundleSUL:
         return self.engine.start(h0, self.ctx)
 
     def step(self, h: tuple[np.ndarray, np.ndarray], events: np.ndarray):
-        return self.engine.step(h[0], np.asarray(events, dtype=np.float32), self.ctx)
+        h, logits = self.engine.step(h[0], np.asarray(events, dtype=np.float32), self.ctx)
+        if not self.step_snap:
+            return h, logits
+        h, logits = h.copy(), logits.copy()
+        for r, q in enumerate(logits[:, self._nt :].argmax(-1).tolist()):
+            if q in self._canon_rows:
+                _, h[r], logits[r] = self.bundle._canonical(self.task_index, q)
+        return h, logits
+
+    def canonical_states(self) -> tuple[tuple[str, ...], tuple[np.ndarray, np.ndarray]]:
+        """The task's states and their canonical (h, logits), what a snapped step lands on."""
+        rows = [self.bundle._canonical(self.task_index, q) for q in self._canon_rows]
+        return (tuple(self.bundle.states[q] for q in self._canon_rows),
+                (np.stack([r[1] for r in rows]), np.stack([r[2] for r in rows])))
+
+    def canonical_index(self, h: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        _, (canon, _) = self.canonical_states()
+        same = (h[0][:, None, :] == canon[None]).all(-1)
+        return np.where(same.any(1), same.argmax(1), -1)
 
     def output(self, h: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
         logits = h[1]
@@ -75,7 +97,8 @@ class BundleSUL:
     def run_alone(self, word: np.ndarray, start: Start | None) -> list[int]:
         """The word through ``Bundle.reset``/``Bundle.step`` (one robot)."""
         init = None if start is None else self._sentence(start)
-        out = [self.bundle.reset(self.task_text, init=init, snap=False)]  # checked raw
+        out = [self.bundle.reset(self.task_text, init=init, snap=False,  # starts checked raw
+                                 step_snap=self.step_snap)]
         for v in word:
             out.append(self.bundle.step(np.asarray(v, dtype=bool)))
         return [int(self._combine(np.asarray([s.index]), np.asarray(
@@ -100,9 +123,13 @@ def automata(bundle: Any) -> list[Automaton]:
 
 
 def verify_bundle(bundle: Any, config: Any, sentences: dict[str, list[str]] | None = None,
-                  tasks: list[str] | None = None) -> dict[str, Any]:
+                  tasks: list[str] | None = None, stepping: str | None = None) -> dict[str, Any]:
     """The suite on each automaton of the bundle (or only ``tasks``): a certificate bundle whose
-    ``model`` is the bundle's content hash."""
+    ``model`` is the bundle's content hash. ``stepping``: ``"snap"`` or ``"raw"``
+    (:mod:`clare.distill.stepping`; default its STEP_MODE), as ``Bundle.step`` runs."""
+    from clare.distill.stepping import STEP_MODE
+
+    stepping = stepping or STEP_MODE
     from clare.verify import certificate
     from clare.verify.pair import Pair
     from clare.verify.suite import run
@@ -120,19 +147,20 @@ def verify_bundle(bundle: Any, config: Any, sentences: dict[str, list[str]] | No
     certs = []
     with progress.bar(len(family) * len(methods(config)), "verify", unit="check") as bar:
         for a in family:
-            verdicts = run(Pair(a, BundleSUL(bundle, a)), config, sentences,
-                           on_check=lambda _m: bar.update(1))
-            certs.append(_certificate(bundle, a, verdicts))
+            verdicts = run(Pair(a, BundleSUL(bundle, a, step_snap=stepping == "snap")), config,
+                           sentences, on_check=lambda _m: bar.update(1))
+            certs.append(_certificate(bundle, a, verdicts, stepping))
     return certificate.bundle(certs)
 
 
-def _certificate(bundle: Any, a: Any, verdicts: list) -> dict[str, Any]:
+def _certificate(bundle: Any, a: Any, verdicts: list, stepping: str) -> dict[str, Any]:
     from clare.verify import certificate
 
     return certificate.certificate(
         a, verdicts, model=bundle.hash, encoder=bundle.manifest["encoder"].get("id"),
         task=a.task, extra={"bundle": str(bundle.root), "engine": bundle.engine.name,
-                            "exported_from": bundle.manifest["model"]["hash"]})
+                            "exported_from": bundle.manifest["model"]["hash"],
+                            "stepping": stepping})
 
 
 class _LazyEncoder:
@@ -165,7 +193,8 @@ def run_command(args: argparse.Namespace, config: Any,
     for engine in ("numpy", "onnx"):
         bundle = Bundle.load(root, engine=engine, threads=args.threads,
                              encoder=_LazyEncoder(_encoder_id(root)))
-        docs.extend(verify_bundle(bundle, config, sentences, args.task)["certificates"])
+        docs.extend(verify_bundle(bundle, config, sentences, args.task,
+                                  getattr(args, "stepping", None))["certificates"])
     cert = certificate.bundle(docs)
     out = Path(args.certificate) if args.certificate else root / "certificate.json"
     certificate.write(cert, out)

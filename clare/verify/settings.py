@@ -12,7 +12,9 @@ than it was trained on (distillation's walks are 16 steps, its long walks 64):
 - robustness: from every start, 4 coverage walks of 10^4 steps and 4 *dwell* walks of 10^4 steps
   whose runs last 200 steps on average (dwells of hundreds of steps in one state);
 - extraction: the W-method for 3 extra states, then 256 statistical words from every state's
-  access word (deep enough to refute a hypothesis that only holds on short words).
+  access word (deep enough to refute a hypothesis that only holds on short words);
+- closure, for a tracker whose steps snap (:mod:`clare.distill.stepping`): every reachable
+  canonical state stepped with all 2^n event vectors, a proof for words of every length.
 """
 
 from __future__ import annotations
@@ -40,6 +42,8 @@ EXTRA_STATES = 3
 CONFORMANCE_WORDS = 256
 SEED = 0
 NOISE = 0.5
+#: closure (a tracker whose steps snap) steps every state with all 2^n event vectors, n <= this
+CLOSURE_MAX_EVENTS = 16
 
 
 @dataclass(frozen=True)
@@ -61,6 +65,8 @@ class SuiteConfig:
     conformance_words: int = CONFORMANCE_WORDS
     seed: int = SEED
     noise: float = NOISE
+    #: run :mod:`clare.verify.closure` where it applies (a system whose steps snap)
+    closure: bool = True
 
     def __post_init__(self) -> None:
         bad = []

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
-from clare.verify import exhaustive, extract, robustness, statistical
+from clare.verify import closure, exhaustive, extract, robustness, statistical
 from clare.verify.counterexample import Verdict
 from clare.verify.pair import Pair, nl_starts
 from clare.verify.settings import DEFAULTS, SuiteConfig
@@ -32,7 +32,8 @@ def starts_for(pair: Pair, sentences: dict[str, list[str]] | None = None) -> lis
 
 def methods(config: SuiteConfig) -> list[str]:
     """The checks ``config`` runs, in the order :func:`run` runs them."""
-    return [m for m, on in (("exhaustive", config.depth is not None),
+    return [m for m, on in (("closure", config.closure),
+                            ("exhaustive", config.depth is not None),
                             ("statistical", config.epsilon is not None),
                             ("robustness", bool(config.robustness_steps)),
                             ("extraction", config.extract)) if on]
@@ -45,7 +46,8 @@ def run(
     extractions: list[extract.ExtractedMachine] | None = None,
     on_check: Callable[[str], None] | None = None,
 ) -> list[Verdict]:
-    """Exhaustive, statistical, robustness (and extraction when asked) on ``pair``, each from
+    """Closure (where it applies: :func:`clare.verify.closure.applies`), exhaustive,
+    statistical, robustness (and extraction when asked) on ``pair``, each from
     every start of :func:`starts_for` (``sentences``: state name -> sentences for NL
     initialisation), so every sentence gets its decoded start, the exhaustive words, its share
     of the statistical words and the long runs. The extracted machine (from the initial state) is
@@ -54,6 +56,10 @@ def run(
     starts = starts_for(pair, sentences)
     verdicts: list[Verdict] = []
     done = on_check or (lambda _method: None)
+    if config.closure:
+        if closure.applies(pair):
+            verdicts.append(closure.check(pair, starts))
+        done("closure")
     if config.depth is not None:
         verdicts.append(exhaustive.check(pair, config.depth, starts))
         done("exhaustive")

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from clare.distill.starts import START_MODE
+from clare.distill.stepping import STEP_MODE
 from clare.errors import UsageError
 from clare.verify import certificate
 from clare.verify.extract import ExtractedMachine
@@ -28,6 +29,7 @@ def verify_tracker(
     model: str | None = None,
     progress: bool | None = None,
     starts: str = START_MODE,
+    stepping: str = STEP_MODE,
 ) -> tuple[certificate.Bundle, dict[str, ExtractedMachine]]:
     """Run the suite on each automaton of ``tracker``'s family (or only ``tasks``); returns the
     certificate bundle and the extracted machines by automaton name. ``sentences`` (state ->
@@ -35,7 +37,8 @@ def verify_tracker(
     NL-initialisation starts of every check, with a result per sentence in the certificate.
     ``model``: the model's hash when the caller has it (else hashed from ``model_dir``).
     ``starts``: ``"snap"`` or ``"raw"``, how a sentence start runs (:mod:`clare.distill.starts`;
-    recorded in each certificate).
+    recorded in each certificate); ``stepping``: ``"snap"`` or ``"raw"``, how every step runs
+    (:mod:`clare.distill.stepping`; recorded too; with snap the suite adds the closure check).
     A progress bar (:mod:`clare.progress`) counts the checks."""
     from clare import progress as progress_mod
 
@@ -53,7 +56,8 @@ def verify_tracker(
     with progress_mod.bar(len(automata) * len(methods(config)), "verify", unit="check",
                           show=progress) as bar:
         for a in automata:
-            pair = Pair(a, TrackerSUL(tracker, a, snap=starts == "snap"))
+            pair = Pair(a, TrackerSUL(tracker, a, snap=starts == "snap",
+                                         step_snap=stepping == "snap"))
             found: list[ExtractedMachine] = []
             given = sentences if sentences_by_task is None else sentences_by_task.get(a.name)
 
@@ -67,6 +71,6 @@ def verify_tracker(
             certs.append(certificate.make(
                 a, verdicts, model=model, encoder=encoder, task=a.task,
                 extra={"model_dir": None if model_dir is None else str(model_dir),
-                       "starts": starts},
+                       "starts": starts, "stepping": stepping},
             ))
     return certificate.Bundle(tuple(certs)), extracted

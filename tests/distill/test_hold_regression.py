@@ -38,10 +38,11 @@ def models(tmp_path_factory):
     return a, out
 
 
-def _verify(model, sentences, capsys):
+def _verify(model, sentences, capsys, stepping="raw"):
     capsys.readouterr()
     rc = main(["verify", str(model), "--depth", "0", "--epsilon", "0",
-               "--robustness-steps", "300", "--init-sentences", str(sentences), "--json"])
+               "--robustness-steps", "300", "--init-sentences", str(sentences), "--json",
+               "--stepping", stepping])
     return rc, json.loads(capsys.readouterr().out)
 
 
@@ -58,3 +59,17 @@ def test_init_sentence_dwell_check_catches_a_tracker_trained_without_dwell_walks
     assert check["method"] == "robustness" and check["parameters"]["dwell_mean"] == 200.0
     given = {s["sentence"] for s in check["parameters"]["starts"] if s and s["sentence"]}
     assert given == {s.description for s in a.states}  # the file's sentences were starts
+
+
+def test_snapped_steps_leave_no_drift_for_the_dwell_check_to_find(models, capsys, tmp_path):
+    """The model trained without dwell walks, which drifts raw (above), run with snapped steps
+    (the default): closure proves it for every length, and the same dwell walks pass."""
+    a, paths = models
+    sentences = tmp_path / "starts.txt"
+    sentences.write_text("".join(f"{s.name}: {s.description}\n" for s in a.states))
+    rc, cert = _verify(paths["without"], sentences, capsys, stepping="snap")
+    checks = {c["method"]: c for c in cert["certificates"][0]["checks"]}
+    assert list(checks) == ["closure", "robustness"]
+    assert checks["closure"]["passed"], checks["closure"]["counterexample"]
+    assert checks["robustness"]["passed"] and rc == 0
+    assert cert["certificates"][0]["extra"]["stepping"] == "snap"

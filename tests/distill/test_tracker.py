@@ -88,7 +88,7 @@ def test_thesis_figures_4_8_and_4_9_are_reproduced(tracker, task, init, vectors,
 
     names = ("found_flag", "spotted_enemy", "on_base")
     word = [frozenset(n for n, bit in zip(names, v, strict=True) if bit) for v in vectors]
-    doc = rollout(tracker, task, init, word)
+    doc = rollout(tracker, task, init, word, step_snap=False)  # the network's own outputs
     assert [s["state"] for s in doc["steps"]] == states
     expected_task = "flag_return" if task == RETURN else "flag_defend"
     assert doc["task"] == expected_task
@@ -117,7 +117,8 @@ def test_batched_low_level_api_matches_one_robot_at_a_time(tracker, ctf):
     expected = tracker.net.step(h, torch.as_tensor(words[0]).float(), ctx)
     torch.testing.assert_close(h_chunked, expected, rtol=1e-5, atol=1e-6)
     for k in range(6):
-        tracker.reset(tasks[k], inits[k], snap=False)  # the raw start of the low-level API
+        # the raw start and raw steps of the low-level API
+        tracker.reset(tasks[k], inits[k], snap=False, step_snap=False)
         for t in range(4):
             state, probs, h1 = tracker.step(words[t, k][None])
         assert int(batched.state[k]) == int(state[0])

@@ -129,7 +129,8 @@ print(json.dumps(res))
     assert got["torch"] is False
     # the files docs/export.md (*Without torch*) tells a robot to copy: nothing else of clare
     assert set(got["clare"]) <= {"clare", "clare.errors", "clare.distill", "clare.distill.starts",
-                                 "clare.policy", "clare.policy.scale"} | \
+                                 "clare.distill.stepping", "clare.policy",
+                                 "clare.policy.scale"} | \
         {m for m in got["clare"] if m.startswith("clare.runtime")}
     np.testing.assert_allclose(got["numpy"], got["onnx"], atol=1e-5)
 

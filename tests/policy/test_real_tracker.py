@@ -47,8 +47,8 @@ class Recording:
         self.events: list[np.ndarray] = []
         self.states: list[np.ndarray] = []
 
-    def reset(self, task_text, init_text=None, batch=1):
-        out = self.tracker.reset(task_text, init_text, batch=batch)
+    def reset(self, task_text, init_text=None, batch=1, **kw):
+        out = self.tracker.reset(task_text, init_text, batch=batch, **kw)
         self.events, self.states = [], [np.asarray(out[0]).reshape(-1)]
         return out
 

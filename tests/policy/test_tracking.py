@@ -38,8 +38,9 @@ class FakeTracker:
         self.family = {"events": ("other_event",) + a.events,
                        "states": ("other_state",) + tuple(s.name for s in a.states)}
 
-    def reset(self, task_text, init_text=None, batch=1):
+    def reset(self, task_text, init_text=None, batch=1, step_snap=None):
         assert task_text == self.a.task
+        assert step_snap is False  # policies are trained on raw steps
         self.q = np.full(batch, self.a.initial)
         return self.q + 1, None, None
 
@@ -101,9 +102,9 @@ def test_tracker_gets_the_instruction_when_given():
     seen = []
     real_reset = fake.reset
 
-    def reset(task_text, init_text=None, batch=1):
+    def reset(task_text, init_text=None, batch=1, step_snap=None):
         seen.append(task_text)
-        return real_reset(a.task, init_text, batch)
+        return real_reset(a.task, init_text, batch, step_snap)
 
     fake.reset = reset
     TrackerLayer(fake, a, ("switch_pressed",), "hit_the_switch", instruction="Hit it.").reset(2)

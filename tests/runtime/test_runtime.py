@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from clare.runtime import Bundle, BundleError
 
@@ -233,3 +234,40 @@ def test_snapped_reset_runs_the_canonical_start_the_tracker_runs(tiny_model, tin
             except StartRefused:
                 pass
     assert moved >= 3  # snapping moved real starts
+
+
+@pytest.mark.parametrize("engine", ["numpy", "onnx"])
+def test_snapped_steps_run_the_canonical_states_the_tracker_runs(tiny_model, tiny_bundle,
+                                                                 engine):
+    """Bundle.step snaps as Tracker.step does (by default): after every step, one robot (the
+    numpy engine's hot path) or a batch is at the canonical hidden state of the decoded state,
+    the tracker's to float precision; with step_snap=False both run the raw network."""
+    from clare.distill.encoders import get_encoder
+    from clare.distill.tracker import Tracker
+
+    tracker = Tracker.load(tiny_model)
+    b = Bundle.load(tiny_bundle, engine=engine,
+                    encoder=get_encoder(tracker.meta["encoder"]["id"]))
+    rng = np.random.default_rng(3)
+    words = rng.random((40, 3, len(b.events))) < 0.35
+    differ = 0
+    for a in tracker.automata():
+        for step_snap in (None, False):
+            for batch in (1, 3):
+                tracker.reset(a.task, batch=batch, step_snap=step_snap)
+                b.reset(a.task, batch=batch, step_snap=step_snap)
+                for t in range(len(words)):
+                    ev = words[t, :batch]
+                    state, _, h = tracker.step(ev)
+                    out = b.step(ev[0] if batch == 1 else ev)
+                    np.testing.assert_allclose(b.hidden, h.numpy(), atol=2e-5)
+                    got = [out.index] if batch == 1 else list(out.index)
+                    assert got == state.tolist()
+                    if step_snap is None:  # a snapped state is one of the task's canonical
+                        table, mask = tracker.canonical_table(tracker.tasks.index(a.name))
+                        assert torch.equal(h, table[torch.as_tensor(state)])
+                        assert mask[torch.as_tensor(state)].all()
+                    else:
+                        table, _ = tracker.canonical_table(tracker.tasks.index(a.name))
+                        differ += int(not torch.equal(h, table[torch.as_tensor(state)]))
+    assert differ > 0  # raw steps leave the canonical states

@@ -66,8 +66,8 @@ def test_verify_command_catches_the_undertrained_tracker(tiny_model, capsys):
     for doc in cert["certificates"]:
         assert doc["model"] == certificate.model_hash(tiny_model)
         assert doc["encoder"].startswith("hash")
-        assert [c["method"] for c in doc["checks"]] == ["exhaustive", "statistical",
-                                                        "robustness", "extract"]
+        assert [c["method"] for c in doc["checks"]] == ["closure", "exhaustive",
+                                                        "statistical", "robustness", "extract"]
     tracker = Tracker.load(tiny_model)
     automata = {a.name: a for a in tracker.automata()}
     cexs = [(doc["automaton"]["name"], Counterexample.from_dict(c["counterexample"]))
@@ -153,7 +153,7 @@ def test_verify_command_reads_init_sentences_and_prints_json(tiny_model, tmp_pat
     robust = next(c for c in doc["checks"] if c["method"] == "robustness")
     assert {"state": "navigate_home", "sentence": "Bring the flag home now."} in \
         robust["parameters"]["starts"]
-    assert [c["method"] for c in doc["checks"]] == ["exhaustive", "robustness"]
+    assert [c["method"] for c in doc["checks"]] == ["closure", "exhaustive", "robustness"]
     assert main(["verify", str(tiny_model), "--task", "nope"]) == 2
 
 

@@ -30,9 +30,11 @@ TASKS = [str(ROOT / "examples/tasks/flag_return.clare"),
          str(ROOT / "examples/tasks/flag_defend.clare")]
 ARGS = ["--encoder", "hash-32", "--budget", "1000", "--max-steps", "40", "--walks", "100",
         "--depth", "2", "--epsilon", "0.1", "--delta", "0.1", "--robustness-steps", "50",
-        "--refine-rounds", "1", "--seed", "0", "--starts", "raw"]
+        "--refine-rounds", "1", "--seed", "0", "--starts", "raw", "--stepping", "raw"]
 
-#: The run pins ``--starts raw``, the mode every record was made with: the first record's
+#: The run pins ``--stepping raw`` too (snapped steps, the default since, are tested in
+#: tests/verify/test_closure.py and tests/runtime/test_runtime.py); ``--starts raw``, the mode
+#: every record was made with: the first record's
 #: machine cannot be re-run from here, so snapped starts (the default since) have their own tests
 #: (tests/verify/test_distilled.py, tests/runtime/test_runtime.py), not a re-recording.
 #: first recorded on 418aaef (before issue 15's refactors; model sha256:d8f3cf06...cc27ed), which
