@@ -12,8 +12,10 @@ Two test sets per family: the sentence engine's held-out split (by lexicon and t
   measurement did), right when the start step decodes the sentence's state (and task);
 - after a right start, ``--robots`` continuations of 3 and of 100 random steps per sentence
   (alphabet classes uniformly, half the steps dwelling; unread events fair coins), a robot
-  follows when its decoded state equals the DFA's at every step; both with the sentence's own
-  hidden state and snapped (``Tracker.reset(snap=True)``: the decoded state's canonical start);
+  follows when its decoded state equals the DFA's at every step; with the sentence's own
+  hidden state and raw steps (``raw``), snapped starts (``Tracker.reset(snap=True)``: the
+  decoded state's canonical start) and raw steps (``snap``), and snapped starts and steps
+  (``snapsteps``, ``Tracker``'s default: clare.distill.stepping);
 - refusals at ``--threshold`` on the set (false refusals) and on sentences that match no task or
   two tasks equally (wanted refusals).
 """
@@ -53,7 +55,7 @@ TWO_TASKS = {
 
 
 def _dfa_follow(tracker: Tracker, automaton, ctx: torch.Tensor, h: torch.Tensor, q0: int,  # noqa: ANN001
-                steps: int, rng: np.random.Generator) -> np.ndarray:
+                steps: int, rng: np.random.Generator, step_snap: bool = False) -> np.ndarray:
     """Per row: did the tracker decode the DFA's state at every one of ``steps`` steps?
     Each step: with probability 1/2 a class that loops on the current state (dwell), else a
     uniform class; a random minterm of it; unread events fair coins half the time."""
@@ -80,6 +82,8 @@ def _dfa_follow(tracker: Tracker, automaton, ctx: torch.Tensor, h: torch.Tensor,
         ev[:, s.read_pos] = ((m[:, None] >> np.arange(nbits)) & 1).astype(bool)
         q = s.table[q, c]
         h = tracker.advance(h, ev, ctx)
+        if step_snap:
+            h = tracker.snap_hidden(h, tracker.tasks.index(automaton.name))
         ok &= tracker.outputs(h).state.numpy() == to_fam[q]
     return ok
 
@@ -123,13 +127,15 @@ def measure(tracker: Tracker, automata, records, robots: int, threshold: float, 
             continue
         q0 = [s.name for s in a.states].index(state)
         row = {}
-        for snap in (False, True):
+        # raw start and steps; snapped start, raw steps; both snapped (Tracker's default)
+        for mode, snap, step_snap in (("raw", False, False), ("snap", True, False),
+                                      ("snapsteps", True, True)):
             rep = [t for t in ok_texts for _ in range(robots)]
             tracker.reset(own, rep, len(rep), snap=snap)
             ctx, h = tracker._ctx, tracker._h  # noqa: SLF001 - the batched low-level state
             for steps in (3, 100):
-                ok = _dfa_follow(tracker, a, ctx, h.clone(), q0, steps, rng)
-                row[f"{'snap' if snap else 'raw'}_{steps}"] = [int(ok.sum()), len(ok)]
+                ok = _dfa_follow(tracker, a, ctx, h.clone(), q0, steps, rng, step_snap)
+                row[f"{mode}_{steps}"] = [int(ok.sum()), len(ok)]
         out["follow"][f"{task}.{state}"] = row
     return out
 
@@ -163,7 +169,7 @@ def report(name: str, m: dict) -> None:
         print(f"  start {k}: {pct(v)}   follow: {cols}")
     tot = [sum(v[0] for v in m["state"].values()), sum(v[1] for v in m["state"].values())]
     print(f"  start overall: {pct(tot)}")
-    for c in ("raw_3", "raw_100", "snap_3", "snap_100"):
+    for c in ("raw_3", "raw_100", "snap_3", "snap_100", "snapsteps_3", "snapsteps_100"):
         s = [sum(f[c][0] for f in m["follow"].values() if c in f),
              sum(f[c][1] for f in m["follow"].values() if c in f)]
         print(f"  follow {c}: {pct(s)}")

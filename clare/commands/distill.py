@@ -28,6 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     options.add_out(parser, "MODEL_DIR", "directory for the model (created; resumed if it holds "
                     "a run)", required=True)
     options.add_training(parser)
+    options.add_stepping(parser)
     parser.add_argument("--paraphrases", metavar="DIR", default=None,
                         help="directory of <task-stem>.toml paraphrase files "
                         "(default: <tasks>/../paraphrases)")

@@ -164,7 +164,11 @@ def training_configs(args: argparse.Namespace) -> tuple[Any, Any, Any]:
             weight_decay=args.weight_decay, init_weight=args.init_weight,
             start_cell=args.start_cell, reject_weight=args.reject_weight,
         )
-        refine = RefineConfig(rounds=args.refine_rounds) if args.refine_rounds > 0 else None
+        from clare.distill.stepping import STEP_MODE
+
+        stepping = getattr(args, "stepping", None) or STEP_MODE
+        refine = RefineConfig(rounds=args.refine_rounds, snap_steps=stepping == "snap") \
+            if args.refine_rounds > 0 else None
     except ClareError as err:  # a config's own range check is bad usage here
         raise UsageError(str(err.message)) from None
     return data, train, refine

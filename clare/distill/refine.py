@@ -24,6 +24,12 @@ A round:
    (:meth:`~clare.distill.train.Trainer.lower_step`), or stops once the training config's
    ``lr_drops`` are spent.
 
+With ``snap_steps`` (the default, as ``clare verify`` checks: :mod:`clare.distill.stepping`)
+the check is the closure check's: every state's canonical start (h0 = 0 or E(description)) and
+each sentence start stepped once with every event vector, with snapped steps. A snapped tracker
+is right on every word exactly when those are right, so the loop can stop when they are; a
+failing one joins as a one-step walk from that start, the transition it got wrong.
+
 The loop stops when a check finds nothing, after ``rounds`` rounds, or when the wall-clock budget
 would be exceeded. Every round is recorded (:func:`refine`'s return value goes into the model's
 metadata under ``refine``).
@@ -40,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from clare.distill.dataset import Split
+from clare.distill.stepping import STEP_MODE
 from clare.distill.walks import Sampler, WalkBatch
 from clare.errors import DistillError
 
@@ -77,6 +84,9 @@ class RefineConfig:
     #: (the check's cost grows with its starts: 515 s for 4 per state and all the words, at a
     #: load average of 30 on 2 cores)
     sentence_starts: int = 1
+    #: check as ``clare verify --stepping snap`` does (module docstring); False: the raw
+    #: network's words (short, stretched and dwell words from every start)
+    snap_steps: bool = STEP_MODE == "snap"
 
     def __post_init__(self) -> None:
         if self.rounds < 0 or self.words < 1 or self.steps < 1 or self.copies < 1:
@@ -141,6 +151,8 @@ def find_failures(tracker: Any, config: RefineConfig, rng: np.random.Generator,
     from clare.verify.walks import WalkSampler
 
     automata = automata if automata is not None else tracker.automata()
+    if config.snap_steps:
+        return snapped_failures(tracker, config, rng, automata, sentences)
     found = []
     for a in automata:
         j = list(tracker.tasks).index(a.name)
@@ -171,6 +183,37 @@ def find_failures(tracker: Any, config: RefineConfig, rng: np.random.Generator,
                 for k in np.flatnonzero(first >= 0):
                     end = min(int(lengths[k]), int(first[k]) + config.tail)
                     found.append(Failure(j, start, words[k, :end], int(first[k]), dwell))
+    return found
+
+
+def snapped_failures(tracker: Any, config: RefineConfig, rng: np.random.Generator,
+                     automata: list, sentences: dict[str, dict[str, list[str]]] | None = None,
+                     ) -> list[Failure]:
+    """The closure check's one-step words (module docstring): from each state's canonical
+    start and ``config.sentence_starts`` training sentences per state, every event vector
+    once, with snapped steps. Returns one :class:`Failure` per wrong (start, vector)."""
+    from clare.verify.closure import event_vectors
+    from clare.verify.pair import Pair
+    from clare.verify.sul import Start
+    from clare.verify.tracker import TrackerSUL
+
+    words = event_vectors(len(tracker.events))[:, None, :]
+    found = []
+    for a in automata:
+        j = list(tracker.tasks).index(a.name)
+        pair = Pair(a, TrackerSUL(tracker, a, step_snap=True))
+        pools = (sentences or {}).get(a.name, {})
+        starts: list[Start | None] = []
+        for q, s in enumerate(a.states):
+            starts.append(None if q == a.initial else Start(s.name, None))
+            pool = list(pools.get(s.name, ()))
+            k = min(config.sentence_starts, len(pool))
+            starts += [Start(s.name, pool[int(i)])
+                       for i in rng.choice(len(pool), size=k, replace=False)] if k else []
+        for start in starts:
+            first, _, _ = pair.run(words, start)
+            for k in np.flatnonzero(first >= 0):
+                found.append(Failure(j, start, words[k], int(first[k])))
     return found
 
 

@@ -56,7 +56,7 @@ def test_stretch_repeats_every_step_as_a_run():
 def test_failure_walks_are_labelled_by_the_dfa(blue_trainer):
     ds, trainer = blue_trainer
     tracker = Tracker(copy.deepcopy(trainer.net), _meta(ds, trainer), HashingEncoder(32))
-    cfg = RefineConfig(words=100, max_length=12, copies=3)
+    cfg = RefineConfig(words=100, max_length=12, copies=3, snap_steps=False)
     failures = find_failures(tracker, cfg, np.random.default_rng(1))
     assert failures, "an under-trained tracker should fail some verifier words"
     split = failure_walks(ds, failures, cfg, np.random.default_rng(2))
@@ -80,7 +80,7 @@ def test_refinement_removes_the_counterexamples_of_drift_on_long_runs(blue_train
     trainer = copy.deepcopy(trainer)
     # the short-run bug of the old distribution only: no dwell words, no sentence starts
     cfg = RefineConfig(rounds=3, words=150, max_length=16, steps=150, copies=6, dwell_words=0,
-                       sentence_starts=0)
+                       sentence_starts=0, snap_steps=False)
     record = refine(trainer, lambda net: Tracker(net, _meta(ds, trainer), HashingEncoder(32)),
                     cfg, deadline=None, seed=0)
     rounds = record["rounds"]
@@ -111,7 +111,7 @@ def test_a_round_that_worsens_held_out_walks_is_reverted_then_retried_with_a_sma
     trainer = _force_a_bad_round(trainer, lr_drops)
     before = {k: v.clone() for k, v in trainer.net.state_dict().items()}
     cfg = RefineConfig(rounds=2, words=60, max_length=12, steps=50, copies=2, dwell_words=0,
-                       sentence_starts=0)
+                       sentence_starts=0, snap_steps=False)
     record = refine(trainer, lambda net: Tracker(net, _meta(ds, trainer), HashingEncoder(32)),
                     cfg, deadline=None, seed=0)
     first = record["rounds"][0]
@@ -123,3 +123,46 @@ def test_a_round_that_worsens_held_out_walks_is_reverted_then_retried_with_a_sma
     else:  # one drop left: the next round goes on with half the step
         assert first["reverted"]["lr"] == 2.5 and len(record["rounds"]) > 1
         assert trainer.run.lr_drops == 1
+
+
+def test_the_snapped_check_fails_exactly_where_closure_does_and_refinement_fixes_it(
+        blue_trainer):
+    """With snapped steps (the default) the refinement's check is closure's: a failure for
+    every (canonical start, event vector) the snapped tracker gets wrong, each a one-step word
+    that replays wrong through Tracker.reset/step. Trained on, they go; every round recorded."""
+    from clare.verify import closure
+    from clare.verify.pair import Pair
+    from clare.verify.tracker import TrackerSUL
+
+    # blue_trainer's tracker, whose raw words fail above, passes snapped: train less
+    ds, _ = blue_trainer
+    trainer = Trainer(ds, TrainConfig(batch_size=32, decoder_hidden=32, eval_every=10,
+                                      max_steps=40, lr=5e-3))
+    trainer.fit(progress=False)
+    tracker = Tracker(copy.deepcopy(trainer.net), _meta(ds, trainer), HashingEncoder(32))
+    cfg = RefineConfig(rounds=4, steps=150, copies=6, sentence_starts=0)
+    assert cfg.snap_steps
+    failures = find_failures(tracker, cfg, np.random.default_rng(1))
+    a = ds.automata[0]
+    verdict = closure.check(Pair(a, TrackerSUL(tracker, a, step_snap=True)))
+    assert bool(failures) == (not verdict.passed)
+    assert failures, "the under-trained tracker gets some snapped transitions wrong"
+    # brute force, one robot at a time: every state's canonical start, every event vector
+    expected = set()
+    for q, st in enumerate(a.states):
+        init = None if q == a.initial else st.description
+        for v in closure.event_vectors(len(a.events)):
+            got = [tracker.reset(a.task, init, snap=False, step_snap=True)[0][0],
+                   tracker.step(v[None])[0][0]]
+            spec = a.run([v], start=q)
+            wrong = [tracker.states[int(g)] != a.states[w].name for g, w in
+                     zip(got, spec, strict=True)]
+            if any(wrong):
+                expected.add((st.name, tuple(v)))
+    assert {(a.states[a.initial].name if f.start is None else f.start.state, tuple(f.word[0]))
+            for f in failures} == expected
+    assert all(len(f.word) == 1 for f in failures)
+    record = refine(trainer, lambda net: Tracker(net, _meta(ds, trainer), HashingEncoder(32)),
+                    cfg, deadline=None, seed=0)
+    counts = [r["failing_words"] for r in record["rounds"]]
+    assert counts[0] > 0 and counts[-1] < counts[0], counts

@@ -163,11 +163,15 @@ def test_export_usage_errors_exit_2(tiny_model, tiny_bundle, tmp_path, capsys):
                  "--parity-steps", "-1"]) == 2
 
 
-def test_verify_bundle_reaches_the_verdicts_of_verify_model(tiny_model, tiny_bundle, tmp_path):
-    """The same checks, same seed: on the artefact (both engines) as on the torch model."""
+@pytest.mark.parametrize("stepping", ["snap", "raw"])
+def test_verify_bundle_reaches_the_verdicts_of_verify_model(tiny_model, tiny_bundle, tmp_path,
+                                                            stepping):
+    """The same checks, same seed: on the artefact (both engines) as on the torch model, with
+    snapped steps (closure first) and raw ones."""
     from clare.verify import certificate
 
-    args = ["--depth", "3", "--epsilon", "0.05", "--delta", "0.05", "--robustness-steps", "200"]
+    args = ["--depth", "3", "--epsilon", "0.05", "--delta", "0.05", "--robustness-steps", "200",
+            "--stepping", stepping]
     model_cert = tmp_path / "model.json"
     bundle_cert = tmp_path / "bundle.json"
     code_model = main(["verify", str(tiny_model), *args, "--certificate", str(model_cert)])
@@ -180,6 +184,8 @@ def test_verify_bundle_reaches_the_verdicts_of_verify_model(tiny_model, tiny_bun
     for doc in b["certificates"]:
         assert doc["model"] == bundle_hash
         assert doc["extra"]["exported_from"] == certificate.model_hash(tiny_model)
+        assert doc["extra"]["stepping"] == stepping
+        assert (doc["checks"][0]["method"] == "closure") == (stepping == "snap")
         ref = next(c for c in m["certificates"] if c["automaton"] == doc["automaton"])
         assert [(c["method"], c["passed"], c["counterexample"]) for c in doc["checks"]] == \
             [(c["method"], c["passed"], c["counterexample"]) for c in ref["checks"]]
