@@ -51,8 +51,9 @@ def check(
     starts: Sequence[Start | None] | None = None,
     max_events: int = settings.CLOSURE_MAX_EVENTS,
 ) -> Verdict:
-    """Closure from every start (default ``pair.starts()``); the counterexample is the shortest
-    word found (breadth-first), confirmed on the system."""
+    """Closure from every start (default ``pair.starts()``), each searched on its own
+    (``counts["per_start"]``: passed, or the step of its shortest counterexample); the verdict's
+    counterexample is the shortest of all, confirmed on the system."""
     sut = pair.sut
     if not hasattr(sut, "canonical_states") or not getattr(sut, "step_snap", True):
         raise VerificationError(
@@ -64,66 +65,29 @@ def check(
                             f"2^{max_events} are allowed", hint="raise max_events")
     starts = pair.starts() if starts is None else list(starts)
     vectors = event_vectors(n)
-    names, canon = sut.canonical_states()
+    names, _ = sut.canonical_states()
     t0 = time.perf_counter()
-    found: list[Counterexample] = []
-    unconfirmed = 0
-    # (hidden state [1, d], spec state, access word [k, n], start) per node of the search
-    frontier = []
-    for s in starts:
-        h = sut.initial(1, s)
-        q = pair.spec_state(s)
-        if int(sut.output(h)[0]) != int(pair.label_map[q]):
-            cex, u = _confirm(pair, np.zeros((0, n), dtype=bool), s)
-            unconfirmed += u
-            if cex is not None:
-                found.append(cex)
-            continue
-        frontier.append((h, q, np.zeros((0, n), dtype=bool), s))
+    best: Counterexample | None = None
+    totals = {"steps": 0, "unconfirmed": 0, "depth": 0}
     reached: set[int] = set()
-    steps = 0
-    depth = 0
-    while frontier and not found:
-        nxt = []
-        for h, q, word, s in frontier:
-            h1 = sut.step(concat(sut, [h] * len(vectors)), vectors)
-            q1 = pair.spec_sul.step(np.full(len(vectors), q, dtype=np.int64), vectors)
-            steps += len(vectors)
-            wrong = sut.output(h1) != pair.label_map[q1]
-            index = np.asarray(sut.canonical_index(h1), dtype=np.int64)
-            if ((index < 0) & ~wrong).any():
-                raise VerificationError(
-                    "a snapped step left the canonical states with a right output: the "
-                    "system does not snap as it says, and closure proves nothing about it")
-            bad = np.flatnonzero(wrong)
-            if len(bad):
-                words = np.concatenate([np.repeat(word[None], len(bad), 0),
-                                        vectors[bad][:, None, :]], axis=1)
-                for w in words:
-                    cex, u = _confirm(pair, w, s)
-                    unconfirmed += u
-                    if cex is not None:
-                        found.append(cex)
-                        break
-                if found:
-                    break
-            for v in np.flatnonzero(~wrong):
-                j = int(index[v])
-                if j not in reached:
-                    reached.add(j)
-                    nxt.append((sut.take(h1, np.asarray([v])), int(q1[v]),
-                                np.concatenate([word, vectors[v][None]]), s))
-        frontier = nxt
-        depth += 1
-    best = min(found, key=lambda c: c.step) if found else None
+    per_start = []
+    for s in starts:
+        cex, seen, counts = search(pair, s, vectors)
+        reached |= seen
+        for k in ("steps", "unconfirmed"):
+            totals[k] += counts[k]
+        totals["depth"] = max(totals["depth"], counts["depth"])
+        per_start.append({"start": None if s is None else s.to_dict(), "passed": cex is None,
+                          "step": None if cex is None else cex.step})
+        if cex is not None and (best is None or cex.step < best.step):
+            best = cex
     counts = {
         "starts": len(starts),
         "vectors": len(vectors),
         "canonical": len(names),
         "reached": sorted(names[j] for j in reached),
-        "depth": depth,
-        "steps": steps,
-        "unconfirmed": unconfirmed,
+        **totals,
+        "per_start": per_start,
         "seconds": round(time.perf_counter() - t0, 3),
     }
     return Verdict(
@@ -139,6 +103,51 @@ def check(
             "word of every length from these starts"
         ),
     )
+
+
+def search(pair: Pair, start: Start | None, vectors: np.ndarray
+           ) -> tuple[Counterexample | None, set[int], dict[str, int]]:
+    """Breadth-first from one start: a shortest confirmed counterexample (or None), the
+    canonical states reached, and counts (steps, unconfirmed candidates, depth)."""
+    sut = pair.sut
+    n = len(pair.events)
+    counts = {"steps": 0, "unconfirmed": 0, "depth": 0}
+    h = sut.initial(1, start)
+    q = pair.spec_state(start)
+    reached: set[int] = set()
+    if int(sut.output(h)[0]) != int(pair.label_map[q]):
+        cex, u = _confirm(pair, np.zeros((0, n), dtype=bool), start)
+        counts["unconfirmed"] += u
+        if cex is not None:
+            return cex, reached, counts
+    # (hidden state [1, d], spec state, access word [k, n]) per node of the search
+    frontier = [(h, q, np.zeros((0, n), dtype=bool))]
+    while frontier:
+        nxt = []
+        for h, q, word in frontier:
+            h1 = sut.step(concat(sut, [h] * len(vectors)), vectors)
+            q1 = pair.spec_sul.step(np.full(len(vectors), q, dtype=np.int64), vectors)
+            counts["steps"] += len(vectors)
+            wrong = sut.output(h1) != pair.label_map[q1]
+            index = np.asarray(sut.canonical_index(h1), dtype=np.int64)
+            if ((index < 0) & ~wrong).any():
+                raise VerificationError(
+                    "a snapped step left the canonical states with a right output: the "
+                    "system does not snap as it says, and closure proves nothing about it")
+            for v in np.flatnonzero(wrong):
+                cex, u = _confirm(pair, np.concatenate([word, vectors[v][None]]), start)
+                counts["unconfirmed"] += u
+                if cex is not None:
+                    return cex, reached, counts
+            for v in np.flatnonzero(~wrong):
+                j = int(index[v])
+                if j not in reached:
+                    reached.add(j)
+                    nxt.append((sut.take(h1, np.asarray([v])), int(q1[v]),
+                                np.concatenate([word, vectors[v][None]])))
+        frontier = nxt
+        counts["depth"] += 1
+    return None, reached, counts
 
 
 def _confirm(pair: Pair, word: np.ndarray, start: Start | None

@@ -78,6 +78,7 @@ def test_closure_passes_the_exact_system_and_says_what_it_reached(flag_return_au
     assert verdict.passed
     assert verdict.counts["vectors"] == 2 ** len(a.events)
     assert verdict.counts["reached"] == sorted(s.name for s in a.states)
+    assert verdict.counts["per_start"] == [{"start": None, "passed": True, "step": None}]
     assert "every word of every length" in verdict.statement
 
 
@@ -94,6 +95,7 @@ def test_closure_finds_a_fault_only_an_unread_event_shows(flag_return_automaton)
     assert cex is not None and cex.confirmed and cex.step == 2
     assert cex.word[-1] == frozenset({"found_flag", "spotted_enemy"})
     assert (cex.expected, cex.got) == ("navigate_home", "explore")
+    assert verdict.counts["per_start"] == [{"start": None, "passed": False, "step": 2}]
 
 
 def test_closure_refuses_a_system_that_does_not_snap(flag_return_automaton):
