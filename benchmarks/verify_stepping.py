@@ -37,15 +37,17 @@ def heldout(task_files: list[str]) -> dict[str, dict[str, list[str]]]:
 
 
 def failing(cert: dict) -> dict[str, object]:
-    starts = {}
+    """Which starts failed, by which checks, at which step."""
+    starts: dict[str, dict[str, int | None]] = {}
     for check in cert["checks"]:
         for row in check["counts"].get("per_start", []):
             if not row["passed"]:
                 key = json.dumps(row["start"])
-                starts.setdefault(key, []).append(check["method"])
+                starts.setdefault(key, {})[check["method"]] = row.get("step")
     return {"passed": cert["passed"], "failing_starts": len(starts),
             "methods": sorted({m for v in starts.values() for m in v}),
-            "checks": {c["method"]: c["passed"] for c in cert["checks"]}}
+            "checks": {c["method"]: c["passed"] for c in cert["checks"]},
+            "starts": starts}
 
 
 def main() -> None:
