@@ -6,7 +6,8 @@ the least distance reached, whether the flag came within the switch's zone (``sw
 a release places it) or within 0.3, and whether the carrier ever chose to let go (grip < 0)
 while holding the flag inside the zone; and, over the steps a carrier held the flag (anywhere,
 and inside the zone), the chance that the *stochastic* policy of training would let go (the grip's
-TanhNormal sample is below 0 with probability Phi(-loc / scale))::
+TanhNormal sample is below 0 with probability Phi(-loc / scale); a ``grip="bernoulli"`` policy's
+sigmoid(-logit): :func:`clare.policy.network.release_probability`)::
 
     python benchmarks/policy_carry_reach.py --policy runs/ff-carry/best --tracker runs/ff-model \\
         --envs 16 --steps 300 [--option drop_prob=0] [--option carry_start_p=0]
@@ -19,6 +20,8 @@ import statistics
 
 import torch
 from policy_subtasks import arguments, training_env  # a script beside this one
+
+from clare.policy.network import release_probability
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -35,12 +38,11 @@ def main(argv: list[str] | None = None) -> int:
     ended = []
     p_release: list[float] = []
     p_carry: list[float] = []  # every step a carrier held the flag in a switch segment
-    normal = torch.distributions.Normal(0.0, 1.0)
     for _ in range(args.steps):
         action = pol.act(out["observation"], out["h"])
         with torch.no_grad():
             loc, scale = pol.actor(out["observation"], out["h"])
-        p_let_go = normal.cdf(-loc[..., 2] / scale[..., 2])
+        p_let_go = release_probability(loc, scale, pol.config)
         subs = [w.names[int(x)] for w in env.worlds for x in w.which]
         for k, w in enumerate(env.worlds):
             sc = w.sc

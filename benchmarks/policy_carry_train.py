@@ -20,7 +20,7 @@ bits):
 ::
 
     python benchmarks/policy_carry_train.py --tracker runs/ff-model -o runs/carry-train \\
-        --budget 240 [--option carry_start_p=0] [--csv-only]
+        --budget 240 [--option carry_start_p=0] [--net grip=bernoulli] [--csv-only]
 """
 
 from __future__ import annotations
@@ -91,6 +91,14 @@ def carry_stats(data, keys: torch.Tensor, zone: float) -> dict[str, float]:
     }
 
 
+def _value(text: str) -> float | str:
+    """A ``--net`` value: a float where it reads as one, else the word."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--tracker", required=True)
@@ -101,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                    help="a four_flags keyword (a float), e.g. carry_start_p=0")
     p.add_argument("--net", action="append", default=[], metavar="KEY=VALUE",
-                   help="a NetConfig field (a float), e.g. grip_bias=3")
+                   help="a NetConfig field (a float or a word), e.g. grip_bias=3, "
+                        "grip=bernoulli")
     args = p.parse_args(argv)
     from clare.dsl import load_task
     from clare.policy.ppo import PPOConfig, Trainer
@@ -112,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     tasks = [load_task(ROOT / "examples" / "tasks" / f"four_flags_{c}.clare") for c in COLOURS]
     tracker = load_tracker(args.tracker)
     options = tuple((k, float(v)) for k, v in (o.split("=", 1) for o in args.option))
-    net = {k: float(v) for k, v in (o.split("=", 1) for o in args.net)}
+    net = {k: _value(v) for k, v in (o.split("=", 1) for o in args.net)}
     cfg = EnvConfig("four_flags", robots=3, n_envs=args.envs, horizon=100,
                     subtasks=("switch",), options=options)
     ppo = PPOConfig(steps=32, epochs=10, minibatch=128, budget_s=args.budget, seed=args.seed,

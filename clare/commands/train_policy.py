@@ -4,7 +4,8 @@
 
     clare train-policy SCENARIO --task T... --tracker MODEL_DIR -o DIR
         [--budget S] [--frames N] [--iterations N] [--device cpu|cuda] [--seed N]
-        [--envs N] [--critic mappo|ippo] [--hidden N] [--baseline vanilla|shaped] [--resume]
+        [--envs N] [--critic mappo|ippo] [--hidden N] [--grip sign|bernoulli]
+        [--baseline vanilla|shaped] [--resume]
         [--workers N [--address ADDR]]
 
 Sub-task segments of every (task, sub-task) pair, TorchRL ClipPPOLoss + GAE
@@ -27,6 +28,7 @@ HELP = "train the learned sub-task policy with MAPPO (TorchRL)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from clare.policy.network import GRIPS
     from clare.policy.scenarios import NAMES
 
     parser.add_argument("scenario", metavar="SCENARIO",
@@ -64,6 +66,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hidden", type=int, default=None, metavar="N",
                         help="the actor's width (encoder, GATv2 and head; default 128): a "
                              "smaller actor is a faster step on the robot (docs/export.md)")
+    parser.add_argument("--grip", choices=GRIPS, default=None,
+                        help="the grip's distribution (default sign: a third TanhNormal "
+                             "dimension thresholded at 0; bernoulli: the release as its own "
+                             "Bernoulli decision; docs/policy.md)")
     parser.add_argument("--lr", type=float, default=3e-4)
     parser.add_argument("--baseline", choices=("vanilla", "shaped"), default=None,
                         help="train a single-stage baseline of thesis figure 4.14 instead: "
@@ -160,6 +166,8 @@ def run(args: argparse.Namespace) -> int:
     net = {"critic": args.critic}
     if args.hidden is not None:
         net["hidden"] = args.hidden
+    if args.grip is not None:
+        net["grip"] = args.grip
     result = train(automata, tracker, out, env_cfg, ppo, net_overrides=net, reward=reward,
                    resume=args.resume, progress=not args.quiet, tracker_dir=args.tracker)
     last = result.curve[-1] if result.curve else {}

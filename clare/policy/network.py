@@ -21,6 +21,13 @@ frames the deterministic grip sat at 0.19-0.49 and no flag was ever delivered). 
 scenario as +1 / -1 (:func:`env_action`), and the grip location's bias starts at ``grip_bias``
 (1.5: P(release) = 1.5% a step at the initial scale), so a robot holds what it touches until
 it learns where to let go. ``grip="box"``: the raw value (checkpoints written before this).
+``grip="bernoulli"``: the release is its own decision (:mod:`clare.policy.grip_head`): the
+grip's location is the logit of a Bernoulli "hold" (sampled +1 / -1), the force a 2-d
+TanhNormal, and PPO's entropy bonus on the grip is the Bernoulli's, small at a small
+P(release), instead of a TanhNormal scale whose every widening leaks releases. Its grip row of
+the head's last layer starts at weight 0 and bias log((1 - p) / p), p = ``release_p``, so a
+fresh actor lets go with probability p everywhere. The deterministic action (``tanh(loc)``
+thresholded at 0 by :func:`env_action`) is the Bernoulli's mode; ``scale[..., 2]`` is unused.
 
 The map head (``NetConfig.window`` > 0; the exploration policy of thesis 3.4): the last
 ``C window^2`` observation features are the robot's local C-channel map window u_i (the
@@ -40,6 +47,7 @@ decentralised (IPPO: its own only). Both are TorchRL TensorDict modules over the
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import torch
@@ -49,6 +57,10 @@ from clare.errors import SimulationError
 from clare.policy import scale
 
 GROUP = "robot"
+
+
+#: the grip's modes (NetConfig.grip, module docstring)
+GRIPS = ("sign", "box", "bernoulli")
 
 
 @dataclass(frozen=True)
@@ -71,6 +83,8 @@ class NetConfig:
     max_scale: float | None = 1.0
     grip: str = "sign"  # "sign": hold intent thresholded at 0 (module docstring) | "box": raw
     grip_bias: float = 1.5  # initial location of the grip dimension ("sign" only)
+    #: the initial P(release) per step of the ``grip="bernoulli"`` head (module docstring)
+    release_p: float = 0.015
     #: the side L of the local map window at the observation's end (0: no map head)
     window: int = 0
     #: the window's channels: 2 (visited, seen) or 3 with the decoded prompt's ROI grid
@@ -82,8 +96,13 @@ class NetConfig:
     def __post_init__(self) -> None:
         if self.critic not in ("mappo", "ippo"):
             raise SimulationError(f"critic must be 'mappo' or 'ippo', got {self.critic!r}")
-        if self.grip not in ("sign", "box"):
-            raise SimulationError(f"grip must be 'sign' or 'box', got {self.grip!r}")
+        if self.grip not in GRIPS:
+            raise SimulationError(f"grip must be one of {', '.join(GRIPS)}, got {self.grip!r}")
+        if self.grip == "bernoulli" and self.action_dim != 3:
+            raise SimulationError(f"grip 'bernoulli' needs a 3-d action (force, grip), got "
+                                  f"action_dim {self.action_dim}")
+        if not 0.0 < self.release_p < 1.0:
+            raise SimulationError(f"release_p must be in (0, 1), got {self.release_p}")
         if self.hidden % self.heads:
             raise SimulationError(f"hidden ({self.hidden}) must divide by heads ({self.heads})")
         if self.max_scale is not None and self.max_scale - self.min_scale <= scale.INITIAL:
@@ -140,11 +159,23 @@ def radius_graph(pos: torch.Tensor, radius: float) -> torch.Tensor:
 def env_action(action: torch.Tensor, cfg: NetConfig) -> torch.Tensor:
     """The command the scenario receives for a policy action (..., 3) in [-1, 1]: with
     ``grip="sign"`` the grip becomes +1 (grip / hold) where it is > 0, else -1 (release);
-    the force is unchanged. Log-probabilities stay those of the sampled ``action``."""
+    the force is unchanged (``grip="bernoulli"`` the same: its sampled grip is already +-1,
+    its deterministic tanh(logit) > 0 is the Bernoulli's mode). Log-probabilities stay those
+    of the sampled ``action``."""
     if cfg.grip == "box" or action.shape[-1] < 3:
         return action
     grip = torch.where(action[..., 2:3] > 0, 1.0, -1.0).to(action.dtype)
     return torch.cat([action[..., :2], grip, action[..., 3:]], dim=-1)
+
+
+def release_probability(loc: torch.Tensor, scale: torch.Tensor, cfg: NetConfig) -> torch.Tensor:
+    """P(the stochastic policy lets go this step), (..., N), from the head's (loc, scale):
+    sigmoid(-logit) for ``grip="bernoulli"``, else the grip's TanhNormal sample below 0,
+    Phi(-loc / scale) (with ``grip="box"`` that is below 0, not the scenario's -0.5)."""
+    if cfg.grip == "bernoulli":
+        return torch.sigmoid(-loc[..., 2])
+    normal = torch.distributions.Normal(0.0, 1.0)
+    return normal.cdf(-loc[..., 2] / scale[..., 2])
 
 
 def _mlp(sizes: list[int], act=nn.Tanh) -> nn.Sequential:
@@ -193,6 +224,10 @@ class ActorNet(nn.Module):
         if cfg.grip == "sign" and cfg.action_dim >= 3:
             with torch.no_grad():
                 self.head[-1].bias[2] = cfg.grip_bias
+        elif cfg.grip == "bernoulli":
+            with torch.no_grad():
+                self.head[-1].weight[2] = 0.0
+                self.head[-1].bias[2] = math.log((1.0 - cfg.release_p) / cfg.release_p)
 
     def forward(self, obs: torch.Tensor, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         lead = obs.shape[:-2]
@@ -239,10 +274,13 @@ class CriticNet(nn.Module):
 
 def build(cfg: NetConfig):
     """(actor, critic) as TorchRL modules: a ``ProbabilisticActor`` with a TanhNormal over the
-    action box [-1, 1]^3 (log-probabilities at ``("robot", "action_log_prob")``) and a
-    ``TensorDictModule`` critic."""
+    action box [-1, 1]^3 (``grip="bernoulli"``: :class:`~clare.policy.grip_head.ForceAndGrip`,
+    a 2-d TanhNormal force and a Bernoulli grip; log-probabilities at
+    ``("robot", "action_log_prob")``) and a ``TensorDictModule`` critic."""
     from tensordict.nn import TensorDictModule
     from torchrl.modules import ProbabilisticActor, TanhNormal
+
+    from clare.policy.grip_head import ForceAndGrip
 
     obs, h = (GROUP, "observation"), (GROUP, "h")
     actor_td = TensorDictModule(ActorNet(cfg), in_keys=[obs, h],
@@ -251,7 +289,7 @@ def build(cfg: NetConfig):
         actor_td,
         in_keys=[(GROUP, "loc"), (GROUP, "scale")],
         out_keys=[(GROUP, "action")],
-        distribution_class=TanhNormal,
+        distribution_class=ForceAndGrip if cfg.grip == "bernoulli" else TanhNormal,
         distribution_kwargs={"low": -1.0, "high": 1.0},
         return_log_prob=True,
         log_prob_key=(GROUP, "action_log_prob"),

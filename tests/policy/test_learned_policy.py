@@ -346,8 +346,9 @@ def test_train_policy_defaults_take_enough_gradient_steps():
     assert steps / frames * 1000 >= 30
 
 
-def test_tiny_ppo_lowers_the_loss(tracker, tasks):
-    trainer = Trainer(tasks, tracker, ENV, _ppo(lr=3e-3), net_overrides=NET)
+@pytest.mark.parametrize("grip", ["sign", "bernoulli"])
+def test_tiny_ppo_lowers_the_loss(tracker, tasks, grip):
+    trainer = Trainer(tasks, tracker, ENV, _ppo(lr=3e-3), net_overrides={**NET, "grip": grip})
     total = rollout_loss(trainer)
     before = float(total())
     descend(trainer, total)
@@ -475,8 +476,9 @@ def test_mismatched_checkpoint_gives_an_error_naming_the_file(saved, tmp_path):
         LearnedPolicy.load(bad)
 
 
-def test_nan_guard_stops_before_the_simulator(tracker, tasks):
-    trainer = Trainer(tasks, tracker, ENV, _ppo(), net_overrides=NET)
+@pytest.mark.parametrize("grip", ["sign", "bernoulli"])
+def test_nan_guard_stops_before_the_simulator(tracker, tasks, grip):
+    trainer = Trainer(tasks, tracker, ENV, _ppo(), net_overrides={**NET, "grip": grip})
     with torch.no_grad():
         for p in trainer.actor.parameters():
             p.fill_(float("nan"))
@@ -525,6 +527,26 @@ def test_train_policy_and_simulate_with_it(tracker_dir, tmp_path, capsys):
         assert res["skills"] == "learned" and res["episodes"] == 3
         assert set(res["milestones"]) == {"correct_flag_found", "flag_on_switch",
                                           "team_at_goals"}
+
+
+def test_train_policy_with_the_bernoulli_grip_records_it_and_simulates(tracker_dir, tmp_path,
+                                                                       capsys):
+    out = tmp_path / "bern"
+    files = [str(TASKS / f"four_flags_{c}.clare") for c in COLOURS]
+    code = main(["train-policy", "four_flags", "--task", *files, "--tracker", str(tracker_dir),
+                 "-o", str(out), "--iterations", "1", "--envs", "2", "--steps", "4",
+                 "--grip", "bernoulli", "--quiet"])
+    assert code == 0, capsys.readouterr().err
+    capsys.readouterr()
+    net = json.loads((out / "policy.json").read_text())["net"]
+    assert net["grip"] == "bernoulli" and net["release_p"] == 0.015
+    policy = LearnedPolicy.load(out)
+    assert policy.config.grip == "bernoulli"
+    code = main(["simulate", "four_flags", "--task", str(TASKS / "four_flags_red.clare"),
+                 "--tracker", str(tracker_dir), "--policy", str(out), "--episodes", "3",
+                 "--horizon", "10", "--json"])
+    assert code == 0
+    assert json.loads(capsys.readouterr().out)["skills"] == "learned"
 
 
 def test_simulate_policy_errors_are_clear(saved, tmp_path, capsys):
