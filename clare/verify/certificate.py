@@ -260,7 +260,10 @@ def summary(cert: Bundle | Certificate | dict[str, Any]) -> str:
     lines: list[str] = []
     for c in _typed(cert).certificates:
         verdict = "PASSED" if c.passed else "FAILED"
-        lines.append(f"{c.automaton.name or 'automaton'} ({c.automaton.hash[:19]}...): {verdict}")
+        modes = ", ".join(f"{k} {(c.extra or {})[k]}" for k in ("starts", "stepping")
+                          if (c.extra or {}).get(k))
+        lines.append(f"{c.automaton.name or 'automaton'} ({c.automaton.hash[:19]}...): {verdict}"
+                     + (f" ({modes})" if modes else ""))
         for check in c.checks:
             secs = check.counts.get("seconds")
             took = f" [{secs:.2f} s]" if isinstance(secs, int | float) else ""

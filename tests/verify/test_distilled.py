@@ -58,7 +58,8 @@ def test_verify_command_catches_the_undertrained_tracker(tiny_model, capsys):
     code = main(["verify", str(tiny_model), "--depth", "3", "--epsilon", "0.05",
                  "--delta", "0.05", "--robustness-steps", "200", "--extract"])
     assert code == 1
-    assert "FAIL" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "FAIL" in out and "(starts snap, stepping snap)" in out  # the modes checked
     cert = certificate.read(tiny_model / "certificate.json")
     assert not cert["passed"]
     assert {c["automaton"]["name"] for c in cert["certificates"]} == {"flag_return",
