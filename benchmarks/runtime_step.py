@@ -88,14 +88,15 @@ def main() -> None:
     obs[..., :2] = rng.uniform(-1, 1, obs[..., :2].shape)
     where = Path(clare.__file__).parents[1]
     for th in [int(x) for x in args.threads.split(",")]:
-        b = Bundle.load(args.bundle, engine="numpy", threads=th)
-        b.reset(task=b.tasks[0])
-        ev = np.random.default_rng(0).random((args.steps, len(b.events))) < 0.3
-        step = _median_us(lambda v, b=b: b.step(v).state, ev)
-        both = _median_us(lambda i, b=b, ev=ev: b.step(ev[i], obs=obs[i]).action,
-                          range(args.steps)) if b.policy is not None else float("nan")
-        print(f"{where}  threads {th}: step {step:7.1f} us   step + policy {both:7.1f} us   "
-              f"(load {os.getloadavg()[0]:.1f})")
+        for stepping in ("raw", "snap"):  # clare.distill.stepping, side by side
+            b = Bundle.load(args.bundle, engine="numpy", threads=th)
+            b.reset(task=b.tasks[0], step_snap=stepping == "snap")
+            ev = np.random.default_rng(0).random((args.steps, len(b.events))) < 0.3
+            step = _median_us(lambda v, b=b: b.step(v).state, ev)
+            both = _median_us(lambda i, b=b, ev=ev: b.step(ev[i], obs=obs[i]).action,
+                              range(args.steps)) if b.policy is not None else float("nan")
+            print(f"{where}  threads {th} {stepping:4s}: step {step:7.1f} us   step + policy "
+                  f"{both:7.1f} us   (load {os.getloadavg()[0]:.1f})")
 
 
 if __name__ == "__main__":
