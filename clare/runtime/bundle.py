@@ -106,6 +106,11 @@ class Bundle:
         self._state_names = np.asarray(self.states, dtype=object)
         self._task_names = np.asarray(self.tasks, dtype=object)
         self._desc_table = np.asarray(self._desc, dtype=object).reshape(len(self.tasks), -1)
+        #: in_task[j, q]: whether state q is a state of task j (what a snapped step may land on)
+        self.in_task = np.zeros((len(self.tasks), len(self.states)), dtype=bool)
+        for j, a in enumerate(self.automata):
+            for s in a["states"]:
+                self.in_task[j, self.states.index(s["name"])] = True
         self._h: np.ndarray | None = None
         self._ctx: np.ndarray | None = None
         self._task: np.ndarray | None = None
@@ -228,9 +233,8 @@ class Bundle:
         for r, key in enumerate(zip(tasks.tolist(), states.tolist(), strict=True)):
             if key not in memo:
                 j, q = key
-                a = self.automata[j]
                 name = self.states[q]
-                if name not in {st["name"] for st in a["states"]}:
+                if not self.in_task[j, q]:
                     raise BundleError(
                         f"cannot snap: the start decodes to {name!r}, which is not a sub-task "
                         f"of {self.tasks[j]!r}", hint="rephrase the instruction, or reset with "
@@ -252,17 +256,15 @@ class Bundle:
             self._canon[(j, q)] = (c[0].copy(), hc[0].copy(), lc[0].copy())
         return self._canon[(j, q)]
 
-    def _in_task(self, j: int, q: int) -> bool:
-        return self.states[q] in {st["name"] for st in self.automata[j]["states"]}
-
-    def _snap_steps(self, h: np.ndarray, logits: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Every row replaced by the canonical state of the state it decodes to in its task
-        (rows decoding to a state of no such task are kept; :mod:`clare.distill.stepping`)."""
+    def snap_steps(self, h: np.ndarray, logits: np.ndarray,
+                   tasks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every row replaced by the canonical (h, logits) of the state it decodes to in its
+        task (``tasks``: one index per row); rows decoding to a state of no such task are kept
+        (:mod:`clare.distill.stepping`)."""
         states = logits[:, self._nt :].argmax(-1)
         h, logits = h.copy(), logits.copy()
-        for r, (j, q) in enumerate(zip(self._task.tolist(), states.tolist(), strict=True)):
-            if self._in_task(j, q):
-                _, h[r], logits[r] = self._canonical(j, q)
+        for r in np.flatnonzero(self.in_task[tasks, states]):
+            _, h[r], logits[r] = self._canonical(int(tasks[r]), int(states[r]))
         return h, logits
 
     @property
@@ -345,7 +347,7 @@ class Bundle:
                               f"{list(self.events)}")
         self._h, logits = self.engine.step(self._h, events.astype(np.float32), self._ctx)
         if self._step_snap:
-            self._h, logits = self._snap_steps(self._h, logits)
+            self._h, logits = self.snap_steps(self._h, logits, self._task)
         return self._result(logits)
 
     def _step_one(self, events: np.ndarray) -> Step:
@@ -355,7 +357,7 @@ class Bundle:
         j, s, t = hot(events)
         one = hot.one
         logits = one.logits[j]
-        if self._step_snap and self._in_task(int(self._task[0]), s):
+        if self._step_snap and self.in_task[self._task[0], s]:
             _, hc, logits = self._canonical(int(self._task[0]), s)
             one.load(hc[None], self._ctx)  # the canonical state becomes the current one
             j = one.cur

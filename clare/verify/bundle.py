@@ -42,8 +42,7 @@ class BundleSUL:
         self._nt = len(bundle.tasks)
         #: steps snap as ``Bundle.step`` after ``reset(step_snap=True)`` (closure check)
         self.step_snap = step_snap
-        self._canon_rows = [q for q, name in enumerate(bundle.states)
-                            if bundle._in_task(self.task_index, q)]
+        self._canon_rows = np.flatnonzero(bundle.in_task[self.task_index])
 
     def _sentence(self, start: Start) -> str:
         text = start.sentence or self.descriptions.get(start.state)
@@ -62,15 +61,11 @@ class BundleSUL:
         h, logits = self.engine.step(h[0], np.asarray(events, dtype=np.float32), self.ctx)
         if not self.step_snap:
             return h, logits
-        h, logits = h.copy(), logits.copy()
-        for r, q in enumerate(logits[:, self._nt :].argmax(-1).tolist()):
-            if q in self._canon_rows:
-                _, h[r], logits[r] = self.bundle._canonical(self.task_index, q)
-        return h, logits
+        return self.bundle.snap_steps(h, logits, np.full(len(h), self.task_index))
 
     def canonical_states(self) -> tuple[tuple[str, ...], tuple[np.ndarray, np.ndarray]]:
         """The task's states and their canonical (h, logits), what a snapped step lands on."""
-        rows = [self.bundle._canonical(self.task_index, q) for q in self._canon_rows]
+        rows = [self.bundle._canonical(self.task_index, int(q)) for q in self._canon_rows]
         return (tuple(self.bundle.states[q] for q in self._canon_rows),
                 (np.stack([r[1] for r in rows]), np.stack([r[2] for r in rows])))
 
