@@ -11,6 +11,7 @@ from clare.automata.paths import distance_to_accept, shortest_word
 from clare.policy.rewards import RewardConfig, subtask_reward
 from clare.policy.runner import make_scenario_env
 from clare.policy.scenarios import NAMES
+from clare.policy.scenarios.four_flags import COLOURS
 from clare.policy.team_events import TeamEvents
 
 TASK_OF = {
@@ -175,6 +176,34 @@ def test_four_flags_carry_starts_include_the_flag_held_on_the_switch():
     sc0.prepare_subtask("switch", torch.ones(b, dtype=torch.bool))
     off = torch.linalg.vector_norm(sc0.flags.pos[:, k] - sc0.flags.origin[:, k], dim=-1)
     assert bool((off <= 0.04 * 2**0.5 + 1e-6).all())  # carry_start_p = 0: all at the corner
+
+
+def test_four_flags_switch_starts_include_a_key_flag_sensed_but_not_yet_fetched():
+    """The whole task enters ``switch`` when a robot comes within ``sense_r`` of the key flag;
+    training must start there too (before, a robot always stood within 0.04 of the flag, and a
+    trained policy picked up the key flag in 8-39% of whole-task episodes). A third of the
+    starts at the corner: the nearest robot 0.1-0.95 ``sense_r`` from the free flag, the team's
+    ``found_<key>`` firing; the others as before."""
+    b = 600
+    env = make_scenario_env("four_flags", n_envs=b, robots=3, seed=7,
+                            options={"carry_start_p": 0.0})
+    sc = env.scenario
+    sc.configure_task(task("four_flags_blue"))
+    env.reset()
+    sc.prepare_subtask("switch", torch.ones(b, dtype=torch.bool))
+    k = sc.key
+    nearest = torch.linalg.vector_norm(sc.robot_pos() - sc.flags.pos[:, k, None], dim=-1)
+    nearest = nearest.min(dim=1).values
+    free = sc.flags.carrier[:, k] < 0
+    seen = free & (nearest > 0.04 * 2**0.5 + 1e-6)  # the others stand by the flag
+    assert 150 <= int(seen.sum()) <= 250  # a third of 600
+    assert bool((nearest[seen] <= 0.95 * sc.sense_r + 1e-6).all())
+    # out of reach: the flag must still be fetched (a few seers clamped at a wall come nearer)
+    assert float((nearest[seen] > sc.reach).float().mean()) >= 0.98
+    assert 150 <= int((~free).sum()) <= 250  # half of the other two thirds carry it
+    found = sc.events()[:, :, list(sc.EVENTS).index(f"found_{COLOURS[k]}")].any(dim=1)
+    assert bool(found.all())
+    assert not bool(sc.flags.placed[:, k].any())
 
 
 def test_flag_return_navigate_home_starts_include_a_flag_seen_but_not_yet_fetched():

@@ -244,6 +244,47 @@ class EventScenario(BaseScenario):
         high = torch.tensor(hi, device=self.world.device)
         return torch.maximum(torch.minimum(pts, high), low)
 
+    def _team_at_flag(self, flag: torch.Tensor, sense_r: float, seen_p: float,
+                      lo: tuple[float, float], hi: tuple[float, float],
+                      eligible: torch.Tensor | None = None, toward: torch.Tensor | None = None
+                      ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Where a flag's sub-task starts: ``(positions (envs, N, 2), j (envs,), seen (envs,))``.
+
+        A random robot ``j`` by the (envs, 2) ``flag``, within 0.04, the team on a ring of
+        0.16 around it; or, with probability ``seen_p``, the team as the whole task hands
+        over to the flag's sub-task: ``j`` has only just sensed the flag, 0.1 to 0.95
+        ``sense_r`` from it, the team behind ``j`` and none of it nearer (so the flag must
+        still be fetched), in the ``eligible`` environments only (default all); with
+        ``toward`` (envs, 2), from within 90 degrees of that point's direction (a flag in a
+        corner is approached from the room, not through its walls). Positions clamped to the
+        box ``lo``..``hi``."""
+        import math
+
+        b, dev = self.world.batch_dim, self.world.device
+        j = torch.randint(0, self.n_robots, (b,), device=dev)
+        seen = torch.zeros(b, dtype=torch.bool, device=dev)
+        far = centre = flag
+        low, high = torch.tensor(lo, device=dev), torch.tensor(hi, device=dev)
+        if seen_p > 0:  # drawn only then: with seen_p = 0 the random stream is as it was
+            seen = torch.rand(b, device=dev) < seen_p
+            if eligible is not None:
+                seen = seen & eligible
+            if toward is None:
+                ang = self._uniform((b,), 0.0, 2 * math.pi)
+            else:
+                d = toward - flag
+                ang = torch.atan2(d[:, 1], d[:, 0]) + self._uniform((b,), -math.pi / 2,
+                                                                     math.pi / 2)
+            way = torch.stack([torch.cos(ang), torch.sin(ang)], -1)
+            dist = self._uniform((b,), 0.1, 0.95 * sense_r)[:, None]
+            seer = torch.maximum(torch.minimum(flag + way * dist, high), low)
+            far = torch.where(seen[:, None], seer, flag)
+            centre = torch.where(seen[:, None], flag + way * (dist + 0.16), flag)
+        pos = self._cluster(centre, 0.16, lo, hi)
+        near = flag + self._uniform((b, 2), -0.04, 0.04)
+        pos[torch.arange(b, device=dev), j] = torch.where(seen[:, None], far, near)
+        return pos, j, seen
+
     # -- VMAS API defaults ---------------------------------------------------------------
 
     def reward(self, agent: Agent) -> torch.Tensor:

@@ -141,29 +141,13 @@ class CaptureTheFlag(EventScenario):
     # -- sub-tasks (thesis 4.3) ------------------------------------------------------------
 
     def _flag_near(self, mask: torch.Tensor, carry_p: float, seen_p: float = 0.0) -> None:
-        """A robot by the flag (carrying it with probability ``carry_p``), the team around it.
-
-        With probability ``seen_p`` instead (never carrying) the robot has only just seen the
-        flag: 0.1 to 0.95 ``sense_r`` from it, as the whole task enters the flag's sub-task
-        (``found_flag`` fires at ``sense_r``), so the flag must still be fetched."""
-        import math
-
+        """A robot by the flag (carrying it with probability ``carry_p``), the team around it;
+        with probability ``seen_p`` instead (never carrying) a robot that has only just seen
+        the flag (:meth:`~clare.policy.scenarios.base.EventScenario._team_at_flag`), as the
+        whole task enters the flag's sub-task (``found_flag`` fires at ``sense_r``)."""
         b, dev = self.world.batch_dim, self.world.device
-        flag = self.flags.origin[:, 0]
-        j = torch.randint(0, self.n_robots, (b,), device=dev)
-        seen = torch.zeros(b, dtype=torch.bool, device=dev)
-        far = centre = flag
-        if seen_p > 0:  # drawn only then: with seen_p = 0 the random stream is as it was
-            seen = torch.rand(b, device=dev) < seen_p
-            ang = self._uniform((b,), 0.0, 2 * math.pi)
-            way = torch.stack([torch.cos(ang), torch.sin(ang)], -1)
-            dist = self._uniform((b,), 0.1, 0.95 * self.sense_r)[:, None]
-            far = torch.where(seen[:, None], (flag + way * dist).clamp(-0.95, 0.95), flag)
-            # the team behind the robot that saw the flag, none of it nearer to the flag
-            centre = torch.where(seen[:, None], flag + way * (dist + 0.16), flag)
-        pos = self._cluster(centre, 0.16, (-0.95, -0.95), (0.95, 0.95))
-        near = flag + self._uniform((b, 2), -0.04, 0.04)
-        pos[torch.arange(b, device=dev), j] = torch.where(seen[:, None], far, near)
+        pos, j, seen = self._team_at_flag(self.flags.origin[:, 0], self.sense_r, seen_p,
+                                          (-0.95, -0.95), (0.95, 0.95))
         self._move_robots(pos, mask)
         carry = mask & ~seen & (torch.rand(b, device=dev) < carry_p)
         self.flags.carrier[:, 0] = torch.where(carry, j, self.flags.carrier[:, 0])

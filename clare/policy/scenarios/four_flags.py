@@ -44,6 +44,8 @@ RGB = {
 }
 SWITCH_RGB = (0.95, 0.8, 0.1)
 CORNERS = ((-1.3, 0.8), (-1.3, -0.8), (-0.2, 0.8), (-0.2, -0.8))
+#: room A's box for robots placed by ``prepare_subtask`` (low corner, high corner)
+ROOM_A = ((-1.4, -0.9), (-0.1, 0.9))
 
 
 class Scenario(TwoRooms):
@@ -56,6 +58,8 @@ class Scenario(TwoRooms):
     PICKUP_COST = 0.25
     #: share of the ``switch`` training starts later in the carry (``prepare_subtask``)
     CARRY_START_P = 0.5
+    #: share of the other ``switch`` starts where a robot has only just sensed the key flag
+    SEEN_P = 1 / 3
 
     def make_world(self, batch_dim: int, device: torch.device, **kwargs):
         world = self._base_world(batch_dim, device, kwargs)
@@ -204,18 +208,20 @@ class Scenario(TwoRooms):
 
     def prepare_subtask(self, state: str, mask: torch.Tensor) -> None:
         """``switch``: a robot by the key flag (carrying it in half the environments), the team
-        around it; or, with probability ``carry_start_p``, the same team later in the carry: the
-        robot holding the flag at a uniform point of the way from the flag's corner to the
-        switch, or (half of these) on the switch, where it must let go. (Every carry used to
-        start at the corner: a trained carrier took the flag towards the switch but was not
-        seen to let go on it, docs/benchmarks.md, "the carry segment"; a release off the
-        switch sends the flag home and loses the segment, so the release is rarely explored
-        unless some starts put the flag on the switch.) ``goal``: the key flag on the switch,
-        the gate open, the team around it."""
+        around it, or, in a third of them, a robot that has only just sensed the flag from up
+        to ``sense_r`` away, as the whole task enters this sub-task (it used to stand within
+        reach, so a trained policy had never approached a flag to grip it); or, with
+        probability ``carry_start_p``, the same team later in the carry: the robot holding the
+        flag at a uniform point of the way from the flag's corner to the switch, or (half of
+        these) on the switch, where it must let go. (Every carry used to start at the corner:
+        a trained carrier took the flag towards the switch but was not seen to let go on it,
+        docs/benchmarks.md, "the carry segment"; a release off the switch sends the flag home
+        and loses the segment, so the release is rarely explored unless some starts put the
+        flag on the switch.) ``goal``: the key flag on the switch, the gate open, the team
+        around it."""
         if state == "switch":
             b, dev = self.world.batch_dim, self.world.device
             flag = self.flags.origin[:, self.key]
-            j = torch.randint(0, self.n_robots, (b,), device=dev)
             late = torch.zeros(b, dtype=torch.bool, device=dev)
             where = flag
             if self.carry_start_p > 0:  # drawn only then: with 0 the random stream is as it was
@@ -223,10 +229,10 @@ class Scenario(TwoRooms):
                 on_switch = torch.rand(b, device=dev) < 0.5
                 u = torch.where(on_switch, 1.0, torch.rand(b, device=dev))[:, None]
                 where = torch.where(late[:, None], flag + u * (self.switch_pos - flag), flag)
-            pos = self._cluster(where, 0.16, (-1.4, -0.9), (-0.1, 0.9))
-            pos[torch.arange(b), j] = where + self._uniform((b, 2), -0.04, 0.04)
+            pos, j, seen = self._team_at_flag(where, self.sense_r, self.SEEN_P, *ROOM_A,
+                                              eligible=~late, toward=self.switch_pos)
             self._move_robots(pos, mask)
-            carry = mask & (late | (torch.rand(b, device=dev) < 0.5))
+            carry = mask & ~seen & (late | (torch.rand(b, device=dev) < 0.5))
             self.flags.carrier[:, self.key] = torch.where(carry, j,
                                                           self.flags.carrier[:, self.key])
             self.flags._follow(self.robot_pos())
@@ -236,7 +242,7 @@ class Scenario(TwoRooms):
             self.flags.pos[:, k] = torch.where(mask[:, None], self.switch_pos,
                                                self.flags.pos[:, k])
             self.gate.set_open(self.world, self.gate.open | mask)
-            self._move_robots(self._cluster(self.switch_pos, 0.2, (-1.4, -0.9), (-0.1, 0.9)),
+            self._move_robots(self._cluster(self.switch_pos, 0.2, *ROOM_A),
                               mask)
         self._sync()
         self._compute_events()
