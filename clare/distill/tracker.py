@@ -137,6 +137,7 @@ class Tracker:
         self._step_snap = False
         self._task_idx: torch.Tensor | None = None
         self._tables: dict[int, tuple[torch.Tensor, torch.Tensor]] = {}
+        self._table_outputs: dict[int, Decoded] = {}
 
     # -- loading -----------------------------------------------------------------------------
 
@@ -419,15 +420,30 @@ class Tracker:
         """Every row of ``h`` replaced by the canonical hidden state of the state it decodes to
         in its task (``task``: one index for all rows, or one per row); rows that decode to a
         state of no such task are kept (:mod:`clare.distill.stepping`)."""
-        state = self.outputs(h).state
-        tasks = torch.as_tensor(task).expand(h.shape[0]) if torch.as_tensor(task).dim() == 0 \
-            else torch.as_tensor(task)
-        out = h.clone()
+        return self._snapped(h, task, self.outputs(h))[0]
+
+    def _snapped(self, h: torch.Tensor, task: int | torch.Tensor,
+                 out: Decoded) -> tuple[torch.Tensor, Decoded]:
+        """:meth:`snap_hidden` given ``h``'s decoded outputs ``out``, and the outputs of the
+        result: a snapped row's are its canonical state's, decoded once per task (memoised), so
+        a snapped step decodes once."""
+        t = torch.as_tensor(task)
+        tasks = t.expand(h.shape[0]) if t.dim() == 0 else t
+        h, state, tsk, probs = h.clone(), out.state.clone(), out.task.clone(), out.probs.clone()
         for j in torch.unique(tasks).tolist():
             table, mask = self.canonical_table(int(j))
-            rows = (tasks == j) & mask[state]
-            out[rows] = table[state[rows]]
-        return out
+            canon = self._canonical_outputs(int(j))
+            rows = (tasks == j) & mask[out.state]
+            q = out.state[rows]
+            h[rows], state[rows], tsk[rows], probs[rows] = (
+                table[q], canon.state[q], canon.task[q], canon.probs[q])
+        return h, Decoded(state, tsk, probs)
+
+    def _canonical_outputs(self, task: int) -> Decoded:
+        """The decoded outputs of :meth:`canonical_table`'s rows (memoised)."""
+        if task not in self._table_outputs:
+            self._table_outputs[task] = self.outputs(self.canonical_table(task)[0])
+        return self._table_outputs[task]
 
     def _snap(self, decisions: list[StartDecision]) -> tuple[torch.Tensor, torch.Tensor]:
         memo: dict[tuple[str, str], tuple[torch.Tensor, torch.Tensor]] = {}
@@ -448,10 +464,12 @@ class Tracker:
         """Advance every robot by one event vector; (state indices, probabilities, h)."""
         if self._h is None or self._ctx is None:
             raise DistillError("call reset(task_text) before step(events)")
-        self._h = self.advance(self._h, events, self._ctx)
+        h = self.advance(self._h, events, self._ctx)
+        out = self.outputs(h)
         if self._step_snap:
-            self._h = self.snap_hidden(self._h, self._task_idx)
-        return self._result()
+            h, out = self._snapped(h, self._task_idx, out)
+        self._h = h
+        return out.state.numpy(), out.probs.numpy(), h
 
     def _result(self) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
         out = self.outputs(self._h)

@@ -131,6 +131,28 @@ def test_batched_low_level_api_matches_one_robot_at_a_time(tracker, ctf):
     assert (tracker.outputs(stepped).state == tracker.states.index("explore")).all()
 
 
+@pytest.mark.parametrize("step_snap", [True, False])
+def test_a_step_returns_the_decoding_of_the_hidden_state_it_returns(tracker, ctf, step_snap):
+    """Law: ``step`` = advance, then (snapped) the canonical state of the decoded state, and its
+    outputs are those of the hidden state it returns (a snapped step decodes once and reuses
+    the canonical states' memoised outputs)."""
+    rng = np.random.default_rng(11)
+    tasks = [ctf[k % 2].task for k in range(8)]
+    tracker.reset(tasks, None, len(tasks), snap=True, step_snap=step_snap)
+    task_idx = torch.as_tensor([tracker.tasks.index(d.task) for d in tracker.decisions])
+    for _ in range(6):
+        before, ctx = tracker._h.clone(), tracker._ctx  # noqa: SLF001
+        ev = rng.random((len(tasks), len(tracker.events))) < 0.4
+        state, probs, h = tracker.step(ev)
+        want = tracker.advance(before, ev, ctx)
+        if step_snap:
+            want = tracker.snap_hidden(want, task_idx)
+        torch.testing.assert_close(h, want)
+        dec = tracker.outputs(h)
+        np.testing.assert_array_equal(state, dec.state.numpy())
+        np.testing.assert_allclose(probs, dec.probs.numpy(), rtol=1e-5, atol=1e-6)
+
+
 def test_bound_tracker_serves_the_verify_protocol(tracker, ctf):
     sul_mod = pytest.importorskip("clare.verify.sul")
     bound = tracker.bind(ctf[1].task)
