@@ -145,18 +145,23 @@ def test_flag_return_idle_at_base_trains_the_release_on_the_base():
     assert (release > hold + 0.4).all()
 
 
+def _switch_starts(b: int, seed: int, colour: str, **options):
+    """A four-flags scenario of ``b`` worlds with every world prepared for ``switch``."""
+    env = make_scenario_env("four_flags", n_envs=b, robots=3, seed=seed, options=options)
+    sc = env.scenario
+    sc.configure_task(task(f"four_flags_{colour}"))
+    env.reset()
+    sc.prepare_subtask("switch", torch.ones(b, dtype=torch.bool))
+    return sc
+
+
 def test_four_flags_carry_starts_include_the_flag_held_on_the_switch():
     """Every ``switch`` segment used to start at the key flag's corner, and a trained carrier
     took the flag towards the switch but never let go on it (a release off the switch loses the
     segment, docs/benchmarks.md, "the carry segment"). By default half of the starts are later
     in the carry: the flag held somewhere on the way, or (half of those) within the switch's
     zone, so that letting go there is tried; the rest as before, at the corner."""
-    b = 400
-    env = make_scenario_env("four_flags", n_envs=b, robots=3, seed=5, options={})
-    sc = env.scenario
-    sc.configure_task(task("four_flags_red"))
-    env.reset()
-    sc.prepare_subtask("switch", torch.ones(b, dtype=torch.bool))
+    sc = _switch_starts(400, 5, "red")
     k = sc.key
     to_switch = torch.linalg.vector_norm(sc.flags.pos[:, k] - sc.switch_pos, dim=-1)
     from_corner = torch.linalg.vector_norm(sc.flags.pos[:, k] - sc.flags.origin[:, k], dim=-1)
@@ -168,12 +173,7 @@ def test_four_flags_carry_starts_include_the_flag_held_on_the_switch():
     assert bool(held[later].all())  # later in the carry: always carrying
     assert 0.15 < float(held[~later].float().mean()) < 0.85  # at the corner: about half
     assert not bool(sc.flags.placed[:, k].any())
-    env0 = make_scenario_env("four_flags", n_envs=b, robots=3, seed=5,
-                             options={"carry_start_p": 0.0})
-    sc0 = env0.scenario
-    sc0.configure_task(task("four_flags_red"))
-    env0.reset()
-    sc0.prepare_subtask("switch", torch.ones(b, dtype=torch.bool))
+    sc0 = _switch_starts(400, 5, "red", carry_start_p=0.0)
     off = torch.linalg.vector_norm(sc0.flags.pos[:, k] - sc0.flags.origin[:, k], dim=-1)
     assert bool((off <= 0.04 * 2**0.5 + 1e-6).all())  # carry_start_p = 0: all at the corner
 
@@ -184,13 +184,7 @@ def test_four_flags_switch_starts_include_a_key_flag_sensed_but_not_yet_fetched(
     trained policy picked up the key flag in 8-39% of whole-task episodes). A third of the
     starts at the corner: the nearest robot 0.1-0.95 ``sense_r`` from the free flag, the team's
     ``found_<key>`` firing; the others as before."""
-    b = 600
-    env = make_scenario_env("four_flags", n_envs=b, robots=3, seed=7,
-                            options={"carry_start_p": 0.0})
-    sc = env.scenario
-    sc.configure_task(task("four_flags_blue"))
-    env.reset()
-    sc.prepare_subtask("switch", torch.ones(b, dtype=torch.bool))
+    sc = _switch_starts(600, 7, "blue", carry_start_p=0.0)
     k = sc.key
     nearest = torch.linalg.vector_norm(sc.robot_pos() - sc.flags.pos[:, k, None], dim=-1)
     nearest = nearest.min(dim=1).values
