@@ -2,6 +2,7 @@
 
     python benchmarks/distill_engine.py MODEL_DIR TASK_FILES... [--fresh FILE.jsonl]
         [--heldout-n 100] [--seed 0] [--robots 20] [--threshold 0.6]
+        [--refusal-set FILE.jsonl] [--refusals-only]
 
 Two test sets per family: the sentence engine's held-out split (by lexicon and template, seed
 ``--seed``: the split the model's training sentences were cut from when it was trained with
@@ -17,7 +18,8 @@ Two test sets per family: the sentence engine's held-out split (by lexicon and t
   decoded state's canonical start) and raw steps (``snap``), and snapped starts and steps
   (``snapsteps``, ``Tracker``'s default: clare.distill.stepping);
 - refusals at ``--threshold`` on the set (false refusals) and on sentences that match no task or
-  two tasks equally (wanted refusals).
+  two tasks equally (wanted refusals): the short lists below, the engine's held-out refusal
+  sentences, and each ``--refusal-set`` file (``--refusals-only``: only these).
 """
 
 from __future__ import annotations
@@ -98,7 +100,7 @@ def measure(tracker: Tracker, automata, records, robots: int, threshold: float, 
         texts = [r.text for r in records if r.task == task and r.state is None]
         if not texts:
             continue
-        tracker.reset(texts, None, len(texts))
+        tracker.reset(texts, None, len(texts), snap=False)  # the decisions, not a start
         d = tracker.decisions
         out["task"][task] = [sum(x.task == task for x in d), len(d)]
         out["refused"] += sum(x.task_confidence < threshold for x in d)
@@ -113,7 +115,7 @@ def measure(tracker: Tracker, automata, records, robots: int, threshold: float, 
     for (task, state), texts in sorted(groups.items()):
         a = by_name[task]
         own = a.task
-        tracker.reset(own, texts, len(texts))
+        tracker.reset(own, texts, len(texts), snap=False)
         d = tracker.decisions
         right = [x.state == state and x.task == task for x in d]
         out["state"][f"{task}.{state}"] = [sum(right), len(d)]
@@ -140,9 +142,27 @@ def measure(tracker: Tracker, automata, records, robots: int, threshold: float, 
     return out
 
 
-def refusals(tracker: Tracker, automata, family: str, threshold: float) -> dict:  # noqa: ANN001
+def refusal_sets(family: str, held: list, files: list[str]) -> dict[str, list[str]]:
+    """The sentences a tracker should refuse, by set: the benchmark's own short lists, the
+    engine's held-out off-topic and two-task sentences (cut by lexicon and template from the
+    ones ``--refusals`` trains on), and each ``--refusal-set`` file's lines of this family
+    (``{"family", "kind": "no_task" | "two_tasks", "text"}``)."""
+    sets = {"no_task (benchmark list)": NO_TASK,
+            "two_tasks (benchmark list)": TWO_TASKS.get(family, []),
+            "no_task (engine held-out)": [r.text for r in held if r.task == engine.NONE],
+            "two_tasks (engine held-out)": [r.text for r in held if "|" in r.task]}
+    for f in files:
+        rows = [json.loads(line) for line in Path(f).read_text().splitlines() if line.strip()]
+        for kind in ("no_task", "two_tasks"):
+            sets[f"{kind} ({Path(f).name})"] = [r["text"] for r in rows
+                                                if r["family"] == family and r["kind"] == kind]
+    return sets
+
+
+def refusals(tracker: Tracker, sets: dict[str, list[str]], threshold: float) -> dict:
+    """Per set, [refused, sentences] at ``threshold`` (a whole-task start, h0 = 0)."""
     res = {}
-    for name, texts in (("no_task", NO_TASK), ("two_tasks", TWO_TASKS.get(family, []))):
+    for name, texts in sets.items():
         n = 0
         for t in texts:
             try:
@@ -191,6 +211,11 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--robots", type=int, default=20)
     ap.add_argument("--threshold", type=float, default=0.6)
+    ap.add_argument("--refusal-set", action="append", default=[], metavar="FILE",
+                    help="JSONL of sentences to refuse (family, kind, text), e.g. "
+                    "benchmarks/data/fresh_refusals.jsonl")
+    ap.add_argument("--refusals-only", action="store_true",
+                    help="measure only the wanted refusals")
     ap.add_argument("--json", default=None, help="write the figures to this file")
     args = ap.parse_args()
     torch.set_num_threads(1)
@@ -204,10 +229,11 @@ def main() -> None:
         sets[f"fresh {Path(f).name}"] = [r for r in engine.load_jsonl(f)
                                          if r.task in {a.name for a in automata}]
     doc = {}
-    for name, recs in sets.items():
+    for name, recs in ({} if args.refusals_only else sets).items():
         doc[name] = measure(tracker, automata, recs, args.robots, args.threshold, args.seed)
         report(name, doc[name])
-    doc["refusals"] = refusals(tracker, automata, family, args.threshold)
+    doc["refusals"] = refusals(tracker, refusal_sets(family, held, args.refusal_set),
+                               args.threshold)
     print(f"== wanted refusals at {args.threshold}: " + ", ".join(
         f"{k} {pct(v)}" for k, v in doc["refusals"].items()))
     if args.json:

@@ -54,6 +54,23 @@ def test_no_grounding_means_no_nl_initialised_walks_in_both_commands(command):
     assert data.walks.random_start == 0.25
 
 
+@pytest.mark.parametrize("command", ["distill", "pipeline"])
+def test_both_commands_train_refusals_by_default_and_no_refusals_turns_them_off(command):
+    """The recipe's sentences to refuse (off-topic orders, orders naming two tasks) are on in
+    both training commands, so a default model refuses them (issue 12); ``--no-refusals`` is
+    the old recipe."""
+    from clare.commands.options import training_configs
+    from clare.distill.hold import RECIPE
+
+    data, _, _ = training_configs(_parse(command, TASK, "-o", "x"))
+    assert data.engine_refusals is True is RECIPE["engine_refusals"]
+    assert data.engine_sentences > 0
+    data, _, _ = training_configs(_parse(command, TASK, "-o", "x", "--no-refusals"))
+    assert data.engine_refusals is False
+    data, _, _ = training_configs(_parse(command, TASK, "-o", "x", "--refusals"))
+    assert data.engine_refusals is True
+
+
 @pytest.mark.parametrize("bad", [["--epsilon", "2"], ["--delta", "0"], ["--depth", "-1"],
                                  ["--robustness-steps", "-5"], ["--random-start", "1.5"],
                                  ["--budget", "0"], ["--refine-rounds", "-1"],

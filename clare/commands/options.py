@@ -116,9 +116,10 @@ def _add_walks(parser: argparse.ArgumentParser, lengths: bool) -> None:
     parser.add_argument("--engine-sentences", type=int, default=RECIPE["engine_sentences"],
                         metavar="N", help="sentence-engine training sentences added per task and "
                         f"sub-task (default {RECIPE['engine_sentences']}, 0: off)")
-    parser.add_argument("--refusals", action="store_true",
+    parser.add_argument("--refusals", action=argparse.BooleanOptionalAction,
+                        default=RECIPE["engine_refusals"],
                         help="with engine sentences, also train the engine's off-topic and "
-                        "two-task sentences to be refused (docs/distill.md; off by default)")
+                        "two-task sentences to be refused (docs/distill.md; default: on)")
     parser.add_argument("--refine-rounds", type=int, default=r.rounds, metavar="N",
                         help="counterexample-guided refinement rounds after the first fit "
                         f"(default {r.rounds}; 0 turns it off; docs/distill.md)")
@@ -156,7 +157,8 @@ def training_configs(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         data = DataConfig(walks=walks, val_walks=args.val_walks,
                           hold=replace(RECIPE["hold"], walks=args.dwell_walks),
                           engine_sentences=args.engine_sentences,
-                          engine_refusals=getattr(args, "refusals", False))
+                          engine_refusals=getattr(args, "refusals",
+                                                  RECIPE["engine_refusals"]))
         train = TrainConfig(
             seed=args.seed, batch_size=args.batch_size, lr=args.lr, max_steps=args.max_steps,
             budget=args.budget, eval_every=args.eval_every, patience=args.patience,

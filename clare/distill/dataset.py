@@ -57,8 +57,7 @@ class DataConfig:
     #: 0: only the paraphrase sets' own)
     engine_sentences: int = 0
     #: with engine sentences, also train the engine's sentences to refuse
-    #: (:func:`.hold.engine_refusals`); off by default: in the runs of 2026-12-22 it came with
-    #: more 10^4-step robustness failures (docs/benchmarks.md)
+    #: (:func:`.hold.engine_refusals`); off here, on in the CLI's recipe (:data:`.hold.RECIPE`)
     engine_refusals: bool = False
 
     def to_dict(self) -> dict[str, object]:

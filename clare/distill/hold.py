@@ -65,8 +65,10 @@ class HoldConfig:
 
 
 #: what ``clare pipeline`` and ``clare distill`` train with (``DataConfig(**RECIPE)``): 64 dwell
-#: walks of 256 steps per automaton, 400 engine sentences per label
-RECIPE: dict[str, object] = {"hold": HoldConfig(), "engine_sentences": 400}
+#: walks of 256 steps per automaton, 400 engine sentences per label, and the engine's sentences
+#: to refuse (``--no-refusals`` turns them off)
+RECIPE: dict[str, object] = {"hold": HoldConfig(), "engine_sentences": 400,
+                             "engine_refusals": True}
 
 
 def dwell_walks(

@@ -30,9 +30,12 @@ TASKS = [str(ROOT / "examples/tasks/flag_return.clare"),
          str(ROOT / "examples/tasks/flag_defend.clare")]
 ARGS = ["--encoder", "hash-32", "--budget", "1000", "--max-steps", "40", "--walks", "100",
         "--depth", "2", "--epsilon", "0.1", "--delta", "0.1", "--robustness-steps", "50",
-        "--refine-rounds", "1", "--seed", "0", "--starts", "raw", "--stepping", "raw"]
+        "--refine-rounds", "1", "--seed", "0", "--starts", "raw", "--stepping", "raw",
+        "--no-refusals"]
 
-#: The run pins ``--stepping raw`` too (snapped steps, the default since, are tested in
+#: The run pins ``--no-refusals`` (the recipe's sentences to refuse, on by default since
+#: 2026-12-22's seventh session, are tested in tests/distill/test_hold.py and
+#: tests/test_options.py) and ``--stepping raw`` (snapped steps, the default since, are tested in
 #: tests/verify/test_closure.py and tests/runtime/test_runtime.py); ``--starts raw``, the mode
 #: every record was made with: the first record's
 #: machine cannot be re-run from here, so snapped starts (the default since) have their own tests
