@@ -119,6 +119,7 @@ class Bundle:
         #: whether steps snap (clare.distill.stepping); canonical (h, logits) per (task, state)
         self._step_snap = False
         self._canon: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._canon_tables: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._desc0: list[str] = []
         self._n1 = (len(self.events),)
         self._pad: np.ndarray | None = None  # h of a team whose other robots are not ours
@@ -256,15 +257,31 @@ class Bundle:
             self._canon[(j, q)] = (c[0].copy(), hc[0].copy(), lc[0].copy())
         return self._canon[(j, q)]
 
+    def canonical_table(self, j: int) -> tuple[np.ndarray, np.ndarray]:
+        """The canonical (h ``[S, d]``, logits ``[S, L]``) of every state of task ``j``, in
+        the family's state order (zero rows for states of other tasks: ``in_task[j]``),
+        memoised: what a snapped step of a robot on task ``j`` lands on."""
+        if j not in self._canon_tables:
+            rows = [self._canonical(j, int(q)) for q in np.flatnonzero(self.in_task[j])]
+            h = np.zeros((len(self.states), rows[0][1].shape[-1]), dtype=rows[0][1].dtype)
+            logits = np.zeros((len(self.states), rows[0][2].shape[-1]), dtype=rows[0][2].dtype)
+            h[self.in_task[j]] = np.stack([r[1] for r in rows])
+            logits[self.in_task[j]] = np.stack([r[2] for r in rows])
+            self._canon_tables[j] = (h, logits)
+        return self._canon_tables[j]
+
     def snap_steps(self, h: np.ndarray, logits: np.ndarray,
                    tasks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Every row replaced by the canonical (h, logits) of the state it decodes to in its
         task (``tasks``: one index per row); rows decoding to a state of no such task are kept
-        (:mod:`clare.distill.stepping`)."""
+        (:mod:`clare.distill.stepping`). Vectorised per task, not per robot."""
         states = logits[:, self._nt :].argmax(-1)
+        snap = self.in_task[tasks, states]
         h, logits = h.copy(), logits.copy()
-        for r in np.flatnonzero(self.in_task[tasks, states]):
-            _, h[r], logits[r] = self._canonical(int(tasks[r]), int(states[r]))
+        for j in np.unique(tasks[snap]).tolist():
+            rows = snap & (tasks == j)
+            table_h, table_logits = self.canonical_table(j)
+            h[rows], logits[rows] = table_h[states[rows]], table_logits[states[rows]]
         return h, logits
 
     @property

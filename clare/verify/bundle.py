@@ -65,9 +65,9 @@ class BundleSUL:
 
     def canonical_states(self) -> tuple[tuple[str, ...], tuple[np.ndarray, np.ndarray]]:
         """The task's states and their canonical (h, logits), what a snapped step lands on."""
-        rows = [self.bundle._canonical(self.task_index, int(q)) for q in self._canon_rows]
+        h, logits = self.bundle.canonical_table(self.task_index)
         return (tuple(self.bundle.states[q] for q in self._canon_rows),
-                (np.stack([r[1] for r in rows]), np.stack([r[2] for r in rows])))
+                (h[self._canon_rows], logits[self._canon_rows]))
 
     def canonical_index(self, h: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
         _, (canon, _) = self.canonical_states()
@@ -123,11 +123,11 @@ def verify_bundle(bundle: Any, config: Any, sentences: dict[str, list[str]] | No
     ``model`` is the bundle's content hash. ``stepping``: ``"snap"`` or ``"raw"``
     (:mod:`clare.distill.stepping`; default its STEP_MODE), as ``Bundle.step`` runs."""
     from clare.distill.stepping import STEP_MODE
-
-    stepping = stepping or STEP_MODE
     from clare.verify import certificate
     from clare.verify.pair import Pair
     from clare.verify.suite import run
+
+    stepping = stepping or STEP_MODE
 
     family = automata(bundle)
     if tasks:

@@ -35,10 +35,14 @@ from clare.verify.pair import Pair
 from clare.verify.sul import Start, concat
 
 
+def snaps(sut: object) -> bool:
+    """Whether ``sut`` offers its canonical states and steps to them."""
+    return hasattr(sut, "canonical_states") and bool(getattr(sut, "step_snap", True))
+
+
 def applies(pair: Pair, max_events: int = settings.CLOSURE_MAX_EVENTS) -> bool:
     """Whether closure can run on ``pair``: the system snaps its steps, and 2^n is small."""
-    return (hasattr(pair.sut, "canonical_states") and bool(getattr(pair.sut, "step_snap", True))
-            and len(pair.events) <= max_events)
+    return snaps(pair.sut) and len(pair.events) <= max_events
 
 
 def event_vectors(n: int) -> np.ndarray:
@@ -55,7 +59,7 @@ def check(
     (``counts["per_start"]``: passed, or the step of its shortest counterexample); the verdict's
     counterexample is the shortest of all, confirmed on the system."""
     sut = pair.sut
-    if not hasattr(sut, "canonical_states") or not getattr(sut, "step_snap", True):
+    if not snaps(sut):
         raise VerificationError(
             "closure needs a system whose steps snap to canonical states",
             hint="verify a tracker with --stepping snap")
